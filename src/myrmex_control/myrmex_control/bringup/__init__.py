@@ -1,0 +1,1 @@
+"""The graph description and the launcher that starts it without ros2 launch."""

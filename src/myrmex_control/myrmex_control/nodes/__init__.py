@@ -1,0 +1,1 @@
+"""rclpy adapters of the myrmex_control cores; the only modules here that import rclpy."""

@@ -1,0 +1,46 @@
+"""Build script of the myrmex_hw ament_python package."""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'myrmex_hw'
+HERE = Path(__file__).resolve().parent
+
+
+def _share(folder: str, pattern: str = '*') -> list[tuple[str, list[str]]]:
+    """Install every file below ``folder`` under ``share/<package>/<folder>``, keeping sub-folders."""
+    groups: dict[str, list[str]] = {}
+    for path in sorted((HERE / folder).rglob(pattern)):
+        if path.is_file() and '__pycache__' not in path.parts:
+            rel = path.relative_to(HERE)
+            groups.setdefault(str(Path('share', PACKAGE, rel.parent)), []).append(str(rel))
+    return sorted(groups.items())
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    package_data={PACKAGE: ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        *_share('config'),
+        *_share('launch'),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='Myrmex developers',
+    maintainer_email='dev@myrmex.invalid',
+    description='Serial servo-bus bridge (Hitec HMI, Dynamixel 2.0) and IMU-board driver for Myrmex, with protocol emulators on pseudo-terminals.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'servo_bridge = myrmex_hw.nodes.servo_bridge_node:main',
+            'imu_driver = myrmex_hw.nodes.imu_driver_node:main',
+            'servo_emulator = myrmex_hw.emulator.servo_emulator:main',
+            'imu_emulator = myrmex_hw.emulator.imu_emulator:main',
+        ],
+    },
+)

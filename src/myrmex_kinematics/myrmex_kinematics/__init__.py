@@ -1,0 +1,1 @@
+"""Whole-body kinematic model of the Myrmex hexapod."""
