@@ -103,7 +103,8 @@ class ParamHandle:
 class ParamTable:
     """The parameter specs of one node, plus cross-field rules."""
 
-    def __init__(self, specs: Sequence[ParamSpec], cross_checks: Sequence[CrossCheck] = ()) -> None:
+    def __init__(self, specs: Sequence[ParamSpec],
+                 cross_checks: Sequence[CrossCheck] = ()) -> None:
         names = [s.name for s in specs]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:

@@ -1,0 +1,111 @@
+"""The process environment of every Myrmex process: DDS kept local, ROS wheels ready.
+
+Without a ROS installation, rclpy comes from PyPI wheels whose ``.pth`` bootstrapper
+re-executes every Python start with their library path set. A child started with that path
+already in ``LD_LIBRARY_PATH`` and ``_ROS_WHEELS_BOOTSTRAP_COMPLETE=1`` skips the re-exec,
+which halves its start-up time. Fast DDS multicasts on every interface unless discovery is
+kept on this machine, so ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+import os
+from pathlib import Path
+import sys
+import sysconfig
+
+__all__ = [
+    'DEFAULT_DOMAIN_ID',
+    'DISCOVERY_RANGE',
+    'find_executable',
+    'node_env',
+    'package_share',
+    'ros_library_path',
+]
+
+DISCOVERY_RANGE = 'LOCALHOST'
+DEFAULT_DOMAIN_ID = 42
+
+
+def ros_library_path(prefix: str | None = None) -> list[str]:
+    """Library folders the ROS wheels of the interpreter at ``prefix`` need on the loader path."""
+    base = Path(prefix or sys.prefix)
+    site = Path(sysconfig.get_paths(vars={'base': str(base), 'platbase': str(base)})['purelib'])
+    folders = [str(base / 'lib')]
+    if site.is_dir():
+        folders += sorted(str(p.resolve()) for p in site.glob('ros_*.libs') if p.is_dir())
+    return folders
+
+
+def node_env(
+    domain_id: int | None = None,
+    base: Mapping[str, str] | None = None,
+    extra: Mapping[str, str] | None = None,
+) -> dict[str, str]:
+    """Environment for a child process that speaks DDS.
+
+    Args:
+        domain_id: ``ROS_DOMAIN_ID`` to force; ``None`` keeps the caller's, or
+            :data:`DEFAULT_DOMAIN_ID` if it has none.
+        base: environment to start from (default ``os.environ``).
+        extra: variables set last.
+
+    Returns:
+        A new environment with discovery on localhost unless ``base`` sets
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE``, the wheels' library path and bootstrap flag, and
+        unbuffered Python output so log lines arrive as they are written.
+    """
+    env = dict(os.environ if base is None else base)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', DISCOVERY_RANGE)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(int(domain_id))
+    else:
+        env.setdefault('ROS_DOMAIN_ID', str(DEFAULT_DOMAIN_ID))
+    current = [p for p in env.get('LD_LIBRARY_PATH', '').split(os.pathsep) if p]
+    wanted = [p for p in ros_library_path() if p not in current]
+    env['LD_LIBRARY_PATH'] = os.pathsep.join(wanted + current)
+    env['_ROS_WHEELS_BOOTSTRAP_COMPLETE'] = '1'
+    env['PYTHONUNBUFFERED'] = '1'
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    env.update(extra or {})
+    return env
+
+
+def _prefixes(env: Mapping[str, str] | None = None) -> list[Path]:
+    source = os.environ if env is None else env
+    prefixes = [Path(p) for p in source.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    workspace = Path(__file__).resolve().parents[4] / 'ros2_ws' / 'install'
+    if workspace.is_dir():
+        prefixes += sorted(p for p in workspace.iterdir() if p.is_dir())
+    return prefixes
+
+
+def find_executable(package: str, executable: str, env: Mapping[str, str] | None = None) -> Path:
+    """Path of an installed executable, found as ``ros2 run`` finds it (``lib/<package>``).
+
+    Raises:
+        FileNotFoundError: if no prefix on ``AMENT_PREFIX_PATH`` (or this repository's
+            ``ros2_ws/install``) has it; the message says to build the workspace.
+    """
+    for prefix in _prefixes(env):
+        candidate = prefix / 'lib' / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    msg = (f'executable {executable!r} of package {package!r} not found on AMENT_PREFIX_PATH; '
+           "build the workspace ('make build') and run through scripts/rosenv")
+    raise FileNotFoundError(msg)
+
+
+def package_share(package: str, env: Mapping[str, str] | None = None) -> Path:
+    """The ``share/<package>`` folder of an installed package.
+
+    Raises:
+        FileNotFoundError: if the package is not installed on any prefix.
+    """
+    for prefix in _prefixes(env):
+        candidate = prefix / 'share' / package
+        if (candidate / 'package.xml').is_file():
+            return candidate
+    msg = f"package {package!r} is not installed; build the workspace ('make build')"
+    raise FileNotFoundError(msg)

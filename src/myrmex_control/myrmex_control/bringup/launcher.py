@@ -1,0 +1,350 @@
+"""Start the Myrmex graph without ``ros2 launch``: each node its own process.
+
+Every process is started through its installed executable, as ``ros2 run`` would, with its
+package's YAML parameters and the command line's overrides. Each output line is prefixed
+with the node's name. Ctrl-C, SIGTERM, the end of ``--duration`` or the death of any node
+stops the whole graph; a node that died is named, with its exit code, and makes the
+launcher exit non-zero. DDS discovery stays on this machine and a domain ID is set unless
+the user chose them (:mod:`myrmex_control.bringup.env`).
+
+Usage::
+
+    myrmex_launch                        # the simulated robot (hardware sim)
+    myrmex_launch --hardware emulated    # real drivers on emulated serial buses
+    myrmex_launch --scenario terrain_a --duration 30 posture_controller:k_pitch:=0.3
+    myrmex_launch demo                   # the demo job of 'make demo'
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping, Sequence
+import contextlib
+import os
+from pathlib import Path
+import shlex
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from types import FrameType
+from typing import IO, Any
+
+import yaml
+
+from myrmex_control.bringup.env import find_executable, node_env, package_share
+from myrmex_control.bringup.graph import (
+    HARDWARE_CHOICES,
+    NodeLaunch,
+    build_graph,
+    graph_summary,
+    parse_override,
+)
+
+__all__ = ['LaunchError', 'Launcher', 'NodeDiedError', 'load_parameters', 'main', 'node_command']
+
+
+class LaunchError(RuntimeError):
+    """The graph could not be started or a process of it failed."""
+
+
+class NodeDiedError(LaunchError):
+    """A process of the graph exited while the graph was meant to be running."""
+
+    def __init__(self, name: str, returncode: int) -> None:
+        self.name = name
+        self.returncode = returncode
+        super().__init__(f'node {name!r} exited with {describe_returncode(returncode)}')
+
+
+def describe_returncode(code: int) -> str:
+    """``'code 1'`` or ``'signal SIGKILL'`` for a Popen return code."""
+    if code < 0:
+        try:
+            return f'signal {signal.Signals(-code).name}'
+        except ValueError:
+            return f'signal {-code}'
+    return f'code {code}'
+
+
+def load_parameters(node: NodeLaunch, env: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """The parameters of ``node``: its config files in order, then its inline parameters.
+
+    A config file holds ``<node_name>:`` or ``/**:`` with a ``ros__parameters`` mapping (the
+    ``ros2 run --params-file`` format); the first key's parameters are taken.
+
+    Raises:
+        LaunchError: a named config file is missing or malformed.
+    """
+    merged: dict[str, Any] = {}
+    for filename in node.config:
+        try:
+            path = package_share(node.package, env) / 'config' / filename
+        except FileNotFoundError as exc:
+            raise LaunchError(str(exc)) from None
+        if not path.is_file():
+            msg = f'{node.name}: parameter file {path} does not exist'
+            raise LaunchError(msg)
+        with path.open() as stream:
+            document = yaml.safe_load(stream) or {}
+        sections = [v for v in document.values() if isinstance(v, dict)]
+        if not sections or not isinstance(sections[0].get('ros__parameters', {}), dict):
+            msg = f'{node.name}: {path} has no <node>: ros__parameters: mapping'
+            raise LaunchError(msg)
+        merged.update(sections[0].get('ros__parameters') or {})
+    merged.update(node.parameters)
+    return merged
+
+
+def node_command(node: NodeLaunch, namespace: str, params_file: Path | None,
+                 env: Mapping[str, str] | None = None) -> list[str]:
+    """The command line that starts ``node``, as ``ros2 run`` would build it."""
+    command = [str(find_executable(node.package, node.executable, env)), *node.arguments]
+    if node.ros:
+        command += ['--ros-args', '-r', f'__node:={node.name}']
+        if namespace:
+            command += ['-r', f'__ns:={namespace}']
+        for source, target in node.remappings.items():
+            command += ['-r', f'{source}:={target}']
+        if params_file is not None:
+            command += ['--params-file', str(params_file)]
+    return command
+
+
+class _Process:
+    def __init__(self, node: NodeLaunch, popen: subprocess.Popen[bytes],
+                 reader: threading.Thread) -> None:
+        self.node = node
+        self.popen = popen
+        self.reader = reader
+
+
+class Launcher:
+    """Starts, watches and stops the processes of a graph.
+
+    Use as a context manager: the processes are stopped on exit, whatever happens inside.
+
+    Args:
+        nodes: the graph, in start order (from :func:`build_graph`).
+        namespace: namespace applied to every ROS node.
+        domain_id: ``ROS_DOMAIN_ID`` for every process (default: the caller's or 42).
+        output: where prefixed log lines go (default: standard output).
+        ready_timeout: seconds to wait for a non-ROS process's ``ready_path``.
+    """
+
+    def __init__(self, nodes: Sequence[NodeLaunch], namespace: str = '',
+                 domain_id: int | None = None, output: IO[str] | None = None,
+                 ready_timeout: float = 15.0) -> None:
+        self.nodes = list(nodes)
+        self.namespace = ('/' + namespace.strip('/')) if namespace.strip('/') else ''
+        self.env = node_env(domain_id)
+        self.domain_id = int(self.env['ROS_DOMAIN_ID'])
+        self.output = output if output is not None else sys.stdout
+        self.ready_timeout = ready_timeout
+        self._processes: list[_Process] = []
+        self._lock = threading.Lock()
+        self._tmp = tempfile.TemporaryDirectory(prefix='myrmex-launch-')
+        width = max((len(n.name) for n in self.nodes), default=4)
+        self._width = width
+
+    def __enter__(self) -> Launcher:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def emit(self, name: str, line: str) -> None:
+        """Write one log line prefixed with ``[name]``."""
+        with self._lock:
+            self.output.write(f'[{name:<{self._width}}] {line}\n')
+            self.output.flush()
+
+    def _pump(self, name: str, stream: IO[bytes]) -> None:
+        for raw in iter(stream.readline, b''):
+            self.emit(name, raw.decode(errors='replace').rstrip('\n'))
+        stream.close()
+
+    def _params_file(self, node: NodeLaunch) -> Path | None:
+        if not node.ros:
+            return None
+        parameters = load_parameters(node, self.env)
+        path = Path(self._tmp.name) / f'{node.name}.yaml'
+        with path.open('w') as stream:
+            yaml.safe_dump({'/**': {'ros__parameters': parameters}}, stream)
+        return path
+
+    def start(self) -> None:
+        """Start every process in order; raise :class:`LaunchError` (after stopping) on failure."""
+        try:
+            for node in self.nodes:
+                command = node_command(node, self.namespace, self._params_file(node), self.env)
+                if node.ready_path:
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(node.ready_path)
+                popen = subprocess.Popen(
+                    command, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT, start_new_session=True)
+                assert popen.stdout is not None
+                reader = threading.Thread(target=self._pump, args=(node.name, popen.stdout),
+                                          name=f'log-{node.name}', daemon=True)
+                reader.start()
+                self._processes.append(_Process(node, popen, reader))
+                self.emit('launch', f'started {node.name} (pid {popen.pid}): '
+                          + shlex.join(command))
+                if node.ready_path:
+                    self._wait_ready(node, popen)
+        except (LaunchError, FileNotFoundError, OSError) as exc:
+            self.stop()
+            raise LaunchError(str(exc)) from None
+
+    def _wait_ready(self, node: NodeLaunch, popen: subprocess.Popen[bytes]) -> None:
+        deadline = time.monotonic() + self.ready_timeout
+        assert node.ready_path is not None
+        while not os.path.exists(node.ready_path):
+            if popen.poll() is not None:
+                raise NodeDiedError(node.name, popen.returncode)
+            if time.monotonic() > deadline:
+                msg = f'{node.name} did not create {node.ready_path} in {self.ready_timeout} s'
+                raise LaunchError(msg)
+            time.sleep(0.02)
+
+    @property
+    def pids(self) -> dict[str, int]:
+        """Process id of every started process, by node name."""
+        return {p.node.name: p.popen.pid for p in self._processes}
+
+    def check(self) -> None:
+        """Raise :class:`NodeDiedError` for the first process that has exited."""
+        for process in self._processes:
+            code = process.popen.poll()
+            if code is not None:
+                raise NodeDiedError(process.node.name, code)
+
+    def wait(self, duration: float | None = None, poll: float = 0.1) -> None:
+        """Block until ``duration`` seconds pass (forever if ``None``) or a process exits.
+
+        Raises:
+            NodeDiedError: a process exited first.
+        """
+        deadline = None if duration is None else time.monotonic() + duration
+        while deadline is None or time.monotonic() < deadline:
+            self.check()
+            time.sleep(poll)
+
+    def stop(self, timeout: float = 8.0) -> dict[str, int]:
+        """Stop every process (SIGINT, then SIGTERM, then SIGKILL); return exit codes by name."""
+        codes: dict[str, int] = {}
+        running = [p for p in reversed(self._processes) if p.popen.poll() is None]
+        for sig, wait_s in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0),
+                            (signal.SIGKILL, 3.0)):
+            for process in running:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(process.popen.pid, sig)
+            deadline = time.monotonic() + wait_s
+            for process in running:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    process.popen.wait(max(0.0, deadline - time.monotonic()))
+            running = [p for p in running if p.popen.poll() is None]
+            if not running:
+                break
+        for process in self._processes:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.popen.pid, signal.SIGKILL)
+            process.popen.wait()
+            process.reader.join(timeout=2.0)
+            codes[process.node.name] = process.popen.returncode
+        self._processes.clear()
+        self._tmp.cleanup()
+        return codes
+
+
+def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog='myrmex_launch', description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('job', nargs='?', default='graph', choices=('graph', 'demo'),
+                        help="'graph' (default) runs the graph until stopped; 'demo' runs "
+                             'the demo job of make demo')
+    parser.add_argument('overrides', nargs='*', metavar='node:param:=value',
+                        help='parameter overrides, values in YAML')
+    parser.add_argument('--hardware', default='sim', choices=HARDWARE_CHOICES)
+    parser.add_argument('--scenario', default=None, help='simulator scenario')
+    parser.add_argument('--namespace', default='', help='namespace of every node')
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='stop after this many seconds (default: run until Ctrl-C)')
+    parser.add_argument('--record', default=None, metavar='DIR',
+                        help='record every topic into a bag at DIR')
+    parser.add_argument('--no-control', action='store_true', help='hardware nodes only')
+    parser.add_argument('--list', action='store_true', help='print the graph and exit')
+    return parser.parse_args(argv)
+
+
+def _install_signal_handlers() -> Callable[[], None]:
+    def raise_interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, raise_interrupt)
+
+    def restore() -> None:
+        signal.signal(signal.SIGTERM, previous)
+
+    return restore
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``myrmex_launch``; returns the process exit code."""
+    args = _parse_args(argv)
+    if args.job == 'demo':
+        from myrmex_control.experiments.cli import main as experiments_main
+
+        return int(experiments_main(['demo', *(['--namespace', args.namespace]
+                                                 if args.namespace else [])]) or 0)
+    overrides: dict[str, dict[str, Any]] = {}
+    try:
+        for text in args.overrides:
+            node, param, value = parse_override(text)
+            overrides.setdefault(node, {})[param] = value
+        nodes = build_graph(args.hardware, args.namespace, args.scenario, overrides=overrides,
+                            control=not args.no_control)
+    except ValueError as exc:
+        sys.stderr.write(f'myrmex_launch: {exc}\n')
+        return 2
+    if args.record:
+        nodes.append(NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_recorder',
+                                arguments=('record', '--all', '-o', args.record), ros=False))
+    if args.list:
+        sys.stdout.write(graph_summary(nodes) + '\n')
+        return 0
+    restore = _install_signal_handlers()
+    launcher = Launcher(nodes, args.namespace, args.domain_id)
+    launcher.emit('launch', f'ROS_DOMAIN_ID={launcher.domain_id} '
+                  f'ROS_AUTOMATIC_DISCOVERY_RANGE={launcher.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}'
+                  f' hardware={args.hardware}')
+    status = 0
+    try:
+        launcher.start()
+        launcher.wait(args.duration)
+    except KeyboardInterrupt:
+        launcher.emit('launch', 'interrupted; stopping the graph')
+    except NodeDiedError as exc:
+        launcher.emit('launch', f'{exc}; stopping the graph')
+        status = 1
+    except LaunchError as exc:
+        launcher.emit('launch', f'failed to start: {exc}')
+        status = 1
+    finally:
+        codes = launcher.stop()
+        restore()
+    if codes:
+        launcher.emit('launch', 'stopped: ' + ', '.join(
+            f'{name} {describe_returncode(code)}' for name, code in codes.items()))
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,221 @@
+"""Shared fixtures: an isolated DDS domain per test, node processes, in-process rclpy nodes.
+
+Every test that speaks DDS gets its own ``ROS_DOMAIN_ID`` (held with a lock file, so
+concurrent test runs on one machine never share one) and discovery on localhost only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+import contextlib
+import fcntl
+import io
+import os
+from pathlib import Path
+import tempfile
+import threading
+import time
+from typing import Any
+
+import pytest
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+
+from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_control.bringup.launcher import Launcher
+
+REPO = Path(__file__).resolve().parents[1]
+DOMAIN_IDS = range(60, 101)
+
+
+@contextlib.contextmanager
+def reserve_domain() -> Iterator[int]:
+    """Hold a ROS domain ID that no other test on this machine holds."""
+    lock_dir = Path(tempfile.gettempdir()) / f'myrmex-domains-{os.getuid()}'
+    lock_dir.mkdir(exist_ok=True)
+    start = os.getpid() % len(DOMAIN_IDS)
+    for offset in range(len(DOMAIN_IDS)):
+        domain = DOMAIN_IDS[(start + offset) % len(DOMAIN_IDS)]
+        handle = (lock_dir / f'{domain}.lock').open('w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    msg = f'no free ROS domain ID in {DOMAIN_IDS}'
+    raise RuntimeError(msg)
+
+
+@pytest.fixture
+def ros_domain() -> Iterator[int]:
+    """A ROS_DOMAIN_ID reserved for this test."""
+    with reserve_domain() as domain:
+        yield domain
+
+
+class RclpyHarness:
+    """In-process rclpy on a private context in the test's domain.
+
+    Attributes:
+        context: the private ``rclpy.Context``.
+        executor: a ``SingleThreadedExecutor`` on that context.
+        domain_id: the test's ROS domain.
+    """
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.domain_id = domain_id
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self._nodes: list[Any] = []
+
+    def add(self, node: Any) -> Any:
+        """Spin ``node`` on the harness executor and destroy it at teardown; returns it."""
+        self.executor.add_node(node)
+        self._nodes.append(node)
+        return node
+
+    def node(self, name: str, **kwargs: Any) -> Any:
+        """A plain ``rclpy.node.Node`` on the private context (for probes and test clients)."""
+        from rclpy.node import Node
+
+        return self.add(Node(name, context=self.context, **kwargs))
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin the executor for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout`` wall seconds pass; returns it."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return bool(predicate())
+            self.executor.spin_once(timeout_sec=0.05)
+        return True
+
+    def close(self) -> None:
+        import rclpy
+
+        for node in reversed(self._nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def rclpy_context(ros_domain: int) -> Iterator[RclpyHarness]:
+    """In-process nodes on a private rclpy context in the test's own domain."""
+    harness = RclpyHarness(ros_domain)
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+class _Capture(io.StringIO):
+    """Thread-safe log sink that also keeps every line."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._guard = threading.Lock()
+
+    def write(self, text: str) -> int:
+        with self._guard:
+            return super().write(text)
+
+    def text(self) -> str:
+        with self._guard:
+            return self.getvalue()
+
+
+def node_names(harness: RclpyHarness) -> set[str]:
+    """Fully qualified names of the nodes the harness can see in the graph."""
+    names = set()
+    probe = harness._nodes[0] if harness._nodes else harness.node('_probe')
+    for name, namespace in probe.get_node_names_and_namespaces():
+        names.add((namespace.rstrip('/') + '/' + name) if namespace != '/' else '/' + name)
+    return names
+
+
+def topic_names(harness: RclpyHarness) -> set[str]:
+    """Names of the topics the harness can see in the graph."""
+    probe = harness._nodes[0] if harness._nodes else harness.node('_probe')
+    return {name for name, _ in probe.get_topic_names_and_types()}
+
+
+class GraphProcesses:
+    """The processes started by :func:`launch_nodes`, with their captured log."""
+
+    def __init__(self, launcher: Launcher, log: _Capture) -> None:
+        self.launcher = launcher
+        self._log = log
+
+    @property
+    def log(self) -> str:
+        """Everything the processes printed so far, prefixed by node name."""
+        return self._log.text()
+
+    def check(self) -> None:
+        """Fail the test if any process has exited."""
+        try:
+            self.launcher.check()
+        except Exception as exc:
+            pytest.fail(f'{exc}\n--- process log ---\n{self.log}')
+
+
+@pytest.fixture
+def launch_nodes(rclpy_context: RclpyHarness) -> Iterator[Callable[..., GraphProcesses]]:
+    """Start installed executables as processes in the test's domain; always torn down.
+
+    Call it with a list of :class:`NodeLaunch` (see ``myrmex_control.bringup.graph``), the
+    namespace, and what to wait for: every ROS node of the list in the graph (always) and
+    ``wait_topics`` among the graph's topics, within ``timeout`` seconds. A failure reports
+    the processes' output.
+    """
+    started: list[Launcher] = []
+
+    def start(nodes: Sequence[NodeLaunch], namespace: str = '',
+              wait_topics: Sequence[str] = (), timeout: float = 30.0) -> GraphProcesses:
+        log = _Capture()
+        launcher = Launcher(nodes, namespace, rclpy_context.domain_id, output=log)
+        started.append(launcher)
+        try:
+            launcher.start()
+        except Exception as exc:
+            pytest.fail(f'could not start the graph: {exc}\n--- process log ---\n{log.text()}')
+        processes = GraphProcesses(launcher, log)
+        prefix = launcher.namespace
+        wanted_nodes = {f'{prefix}/{n.name}' for n in nodes if n.ros}
+        wanted_topics = {t if t.startswith('/') else f'{prefix}/{t}' for t in wait_topics}
+
+        def ready() -> bool:
+            processes.check()
+            return (wanted_nodes <= node_names(rclpy_context)
+                    and wanted_topics <= topic_names(rclpy_context))
+
+        if not rclpy_context.spin_until(ready, timeout):
+            missing = sorted((wanted_nodes - node_names(rclpy_context))
+                             | (wanted_topics - topic_names(rclpy_context)))
+            pytest.fail(f'not in the graph after {timeout} s: {", ".join(missing)}\n'
+                        f'--- process log ---\n{log.text()}')
+        return processes
+
+    try:
+        yield start
+    finally:
+        for launcher in reversed(started):
+            launcher.stop()
