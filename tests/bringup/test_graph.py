@@ -1,0 +1,73 @@
+"""The graph description: which processes, in which order, with which parameters."""
+
+from __future__ import annotations
+
+import pytest
+
+from myrmex_control.bringup.env import node_env
+from myrmex_control.bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
+
+
+def test_simulated_graph_is_the_sim_then_the_control_nodes() -> None:
+    names = [n.name for n in build_graph('sim')]
+    assert names == ['sim', 'imu_fusion', 'gait_planner', 'posture_controller',
+                     'description_publisher']
+
+
+def test_sim_time_follows_the_hardware_choice() -> None:
+    assert all(n.parameters['use_sim_time'] for n in build_graph('sim'))
+    assert not any(n.parameters['use_sim_time'] for n in build_graph('real'))
+    assert all(n.parameters['use_sim_time'] for n in build_graph('none', use_sim_time=True))
+
+
+def test_emulated_graph_starts_the_emulators_before_the_drivers_on_their_ports() -> None:
+    nodes = {n.name: n for n in build_graph('emulated', namespace='r2')}
+    order = list(nodes)
+    assert order.index('servo_emulator') < order.index('servo_bridge')
+    assert order.index('imu_emulator') < order.index('imu_driver')
+    assert not nodes['servo_emulator'].ros
+    assert nodes['servo_bridge'].parameters['port'] == nodes['servo_emulator'].ready_path
+    assert nodes['imu_driver'].parameters['port'] == nodes['imu_emulator'].ready_path
+    assert 'r2' in str(nodes['servo_emulator'].ready_path)
+
+
+def test_overrides_win_and_unknown_nodes_are_refused() -> None:
+    nodes = {n.name: n for n in build_graph('sim', scenario='terrain_a',
+                                            overrides={'sim': {'seed': 3}})}
+    assert nodes['sim'].parameters == {'scenario': 'terrain_a', 'seed': 3, 'use_sim_time': True}
+    with pytest.raises(ValueError, match=r"overrides for nodes not in the 'real' graph: sim"):
+        build_graph('real', overrides={'sim': {'seed': 3}})
+
+
+def test_unknown_hardware_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"hardware must be one of sim, emulated, real, none"):
+        build_graph('gazebo')
+    assert HARDWARE_CHOICES == ('sim', 'emulated', 'real', 'none')
+
+
+@pytest.mark.parametrize(('text', 'expected'), [
+    ('sim:seed:=7', ('sim', 'seed', 7)),
+    ('posture_controller:k_pitch:=0.25', ('posture_controller', 'k_pitch', 0.25)),
+    ('gait_planner:gait:=ripple', ('gait_planner', 'gait', 'ripple')),
+    ('sim:gui:=true', ('sim', 'gui', True)),
+])
+def test_overrides_parse_values_as_yaml(text: str, expected: tuple[str, str, object]) -> None:
+    assert parse_override(text) == expected
+
+
+@pytest.mark.parametrize('text', ['seed:=7', 'sim:seed=7', ':seed:=1', 'sim::=1'])
+def test_malformed_overrides_are_refused(text: str) -> None:
+    with pytest.raises(ValueError, match='is not of the form node:parameter:=value'):
+        parse_override(text)
+
+
+def test_child_environment_keeps_discovery_local_unless_the_user_chose() -> None:
+    env = node_env(17, base={'PATH': '/bin'})
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert env['ROS_DOMAIN_ID'] == '17'
+    assert env['_ROS_WHEELS_BOOTSTRAP_COMPLETE'] == '1'
+    chosen = node_env(None, base={'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
+                                  'ROS_DOMAIN_ID': '5'})
+    assert chosen['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+    assert chosen['ROS_DOMAIN_ID'] == '5'
+    assert node_env(None, base={})['ROS_DOMAIN_ID'] == '42'
