@@ -42,6 +42,7 @@ setup(
             'posture_controller = myrmex_control.nodes.posture_node:main',
             'myrmex_launch = myrmex_control.bringup.launcher:main',
             'myrmex_bag = myrmex_control.bag.cli:main',
+            'description_publisher = myrmex_control.nodes.description_publisher:main',
             'experiments = myrmex_control.experiments.cli:main',
         ],
     },
