@@ -1,0 +1,288 @@
+"""9-DoF attitude estimation: Mahony's explicit complementary filter with gyro-bias estimation.
+
+Frames and units (REP-103/REP-145): the world is ENU (x east, y north, z up); the body is
+``imu_link`` (aligned with ``base_link``). Angular velocity in rad/s, specific force in
+m/s^2 (at rest the accelerometer reads ``+g`` along the body's up direction), magnetic field
+in any unit (only its direction is used; ``sensor_msgs/MagneticField`` carries tesla). The
+estimate is ``q_world_body`` in ROS order ``(x, y, z, w)``: ``v_world = R(q) v_body``.
+
+Why Mahony (Mahony, Hamel, Pflimlin, IEEE TAC 2008, "explicit complementary filter"):
+
+* gyro bias is a state of the observer (the integral term), so a constant bias gives zero
+  steady-state tilt error, which a plain complementary filter or Madgwick's IMU filter
+  without its bias term does not. The ITG-3200 has a bias of up to a few deg/s;
+* it is two gains with a clear meaning: ``kp`` (rad/s per rad of error, the crossover of the
+  gyro/accelerometer blend, ~``1/kp`` s) and ``ki`` (bias time constant);
+* its error is a rotation vector, so two changes are exact and cheap: heading-only use of the
+  magnetometer (the error of the horizontal field's direction, about the estimated vertical,
+  so a disturbed field never tilts the estimate and the inclination does not scale the gain)
+  and a gate on the accelerometer that fades its correction out when ``|a|`` departs from
+  ``g`` (foot impacts while walking), as Valenti et al. 2015 do;
+* the ``ahrs`` package has an independent implementation of the same observer, so the tests
+  can compare like with like (``tests/control/test_fusion_ahrs.py``).
+
+The gyro is integrated with the exact quaternion exponential over ``dt``.
+
+Inputs are checked, never trusted: a non-finite or mis-shaped gyro sample, or a ``dt`` that is
+not positive and finite, raises :class:`~myrmex_control.errors.FusionInputError` and leaves the
+state unchanged; a non-finite or zero accelerometer or magnetometer sample is skipped (the
+update runs without it, ``FusionStatus`` says so); a ``dt`` longer than ``max_dt`` (a gap in
+the stream) re-initialises the attitude from the accelerometer and magnetometer and keeps the
+bias estimate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import FusionInputError
+from .quaternion import (
+    quat_from_euler,
+    quat_from_matrix,
+    quat_from_rotvec,
+    quat_multiply,
+    quat_to_matrix,
+)
+
+__all__ = [
+    'STANDARD_GRAVITY',
+    'FusionConfig',
+    'FusionStatus',
+    'MahonyFilter',
+    'orientation_from_accel_mag',
+]
+
+FloatArray = NDArray[np.float64]
+STANDARD_GRAVITY = 9.80665
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Gains and limits of :class:`MahonyFilter`.
+
+    Attributes:
+        kp: proportional gain, rad/s per rad of attitude error.
+        ki: integral gain (gyro bias), rad/s^2 per rad of error; 0 disables bias estimation.
+        mag_gain: weight of the magnetometer (heading) error relative to the accelerometer's.
+        accel_gate_low: relative deviation ``| |a| - g | / g`` below which the accelerometer
+            correction has full weight.
+        accel_gate_high: deviation above which the accelerometer correction is ignored;
+            the weight falls linearly in between.
+        bias_limit: bound on each component of the bias estimate, rad/s.
+        max_dt: longest step integrated, s; a longer gap re-initialises the attitude.
+        gravity: magnitude of gravity, m/s^2.
+    """
+
+    kp: float = 1.0
+    ki: float = 0.3
+    mag_gain: float = 1.0
+    accel_gate_low: float = 0.1
+    accel_gate_high: float = 0.3
+    bias_limit: float = 0.2
+    max_dt: float = 0.5
+    gravity: float = STANDARD_GRAVITY
+
+    def __post_init__(self) -> None:
+        checks = {
+            'kp': self.kp >= 0.0, 'ki': self.ki >= 0.0, 'mag_gain': self.mag_gain >= 0.0,
+            'accel_gate_low': self.accel_gate_low >= 0.0,
+            'accel_gate_high': self.accel_gate_high > self.accel_gate_low,
+            'bias_limit': self.bias_limit > 0.0, 'max_dt': self.max_dt > 0.0,
+            'gravity': self.gravity > 0.0,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not ok or not math.isfinite(value):
+                msg = f'FusionConfig.{name}: invalid value {value!r}'
+                raise ValueError(msg)
+
+
+@dataclass(frozen=True)
+class FusionStatus:
+    """What the last :meth:`MahonyFilter.update` did.
+
+    Attributes:
+        initialized: an attitude estimate exists.
+        reinitialized: this update (re)initialised the attitude from accel (+ mag).
+        accel_weight: weight given to the accelerometer correction, 0..1 (0 if skipped).
+        accel_rejected: the accelerometer sample was non-finite or zero.
+        mag_used: the magnetometer corrected the heading in this update.
+        mag_rejected: a magnetometer sample was given but was non-finite, zero or parallel
+            to gravity.
+    """
+
+    initialized: bool = False
+    reinitialized: bool = False
+    accel_weight: float = 0.0
+    accel_rejected: bool = False
+    mag_used: bool = False
+    mag_rejected: bool = False
+
+
+def _vector(name: str, value: ArrayLike) -> FloatArray:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (3,):
+        msg = f'{name}: expected a (3,) vector, got shape {v.shape}'
+        raise FusionInputError(msg)
+    return v
+
+
+def _usable(v: FloatArray | None) -> bool:
+    return v is not None and bool(np.all(np.isfinite(v))) and float(np.linalg.norm(v)) > 1e-12
+
+
+def orientation_from_accel_mag(accel: ArrayLike, mag: ArrayLike | None = None) -> FloatArray:
+    """Stateless attitude ``q_world_body`` ``(x, y, z, w)`` from one accel (+ mag) sample.
+
+    Args:
+        accel: ``(3,)`` specific force in the body frame, m/s^2 (only its direction is used).
+        mag: ``(3,)`` magnetic field in the body frame, or ``None``; with it, world x points
+            east (the horizontal field points north, +y); without it, the heading is zero
+            (the body x axis projects on world x).
+
+    Raises:
+        FusionInputError: the accelerometer sample is non-finite or zero.
+    """
+    a = _vector('accel', accel)
+    if not _usable(a):
+        msg = f'accel: cannot initialise the attitude from {a.tolist()}'
+        raise FusionInputError(msg)
+    up = a / np.linalg.norm(a)
+    m = None if mag is None else _vector('mag', mag)
+    if _usable(m):
+        assert m is not None
+        east = np.cross(m, up)
+        if np.linalg.norm(east) > 1e-6 * np.linalg.norm(m):
+            east /= np.linalg.norm(east)
+            north = np.cross(up, east)
+            # Rows of R_world_body are the world axes seen in the body frame.
+            return quat_from_matrix(np.vstack([east, north, up]))
+    roll = math.atan2(up[1], up[2])
+    pitch = math.atan2(-up[0], math.hypot(up[1], up[2]))
+    return quat_from_euler(roll, pitch, 0.0)
+
+
+class MahonyFilter:
+    """Attitude and gyro-bias observer; one :meth:`update` per IMU sample.
+
+    Attributes:
+        config: the gains and limits.
+        q: current estimate ``q_world_body`` ``(x, y, z, w)``, or ``None`` before the first
+            sample.
+        bias: ``(3,)`` gyro bias estimate in the body frame, rad/s.
+        status: what the last update did.
+    """
+
+    def __init__(self, config: FusionConfig | None = None,
+                 q0: ArrayLike | None = None, bias0: ArrayLike | None = None) -> None:
+        """Create the filter, optionally with an initial attitude and bias.
+
+        Args:
+            config: gains and limits (defaults if ``None``).
+            q0: ``(4,)`` initial ``q_world_body`` ``(x, y, z, w)``; ``None`` initialises from
+                the first sample.
+            bias0: ``(3,)`` initial gyro bias, rad/s.
+        """
+        self.config = config or FusionConfig()
+        self.q: FloatArray | None = None
+        if q0 is not None:
+            q = np.asarray(q0, dtype=float)
+            if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+                msg = f'q0: expected a finite non-zero (4,) quaternion, got {q.tolist()}'
+                raise FusionInputError(msg)
+            self.q = q / np.linalg.norm(q)
+        self.bias: FloatArray = (np.zeros(3) if bias0 is None
+                                 else _vector('bias0', bias0).copy())
+        self.status = FusionStatus(initialized=self.q is not None)
+
+    def reset(self) -> None:
+        """Forget the attitude (the next sample initialises it); keep the bias estimate."""
+        self.q = None
+        self.status = FusionStatus()
+
+    def accel_weight(self, accel_norm: float) -> float:
+        """Weight 0..1 of an accelerometer sample of magnitude ``accel_norm`` (m/s^2)."""
+        cfg = self.config
+        deviation = abs(accel_norm - cfg.gravity) / cfg.gravity
+        if deviation <= cfg.accel_gate_low:
+            return 1.0
+        if deviation >= cfg.accel_gate_high:
+            return 0.0
+        return (cfg.accel_gate_high - deviation) / (cfg.accel_gate_high - cfg.accel_gate_low)
+
+    def update(self, gyro: ArrayLike, accel: ArrayLike | None, mag: ArrayLike | None,
+               dt: float) -> FloatArray:
+        """Advance the estimate by one sample; returns ``q_world_body`` ``(x, y, z, w)``.
+
+        Args:
+            gyro: ``(3,)`` angular velocity of the body in the body frame, rad/s.
+            accel: ``(3,)`` specific force in the body frame, m/s^2, or ``None``.
+            mag: ``(3,)`` magnetic field in the body frame (any unit), or ``None``.
+            dt: time since the previous sample, s (from the sensor's stamps).
+
+        Raises:
+            FusionInputError: ``gyro`` is mis-shaped or non-finite, ``dt`` is not positive
+                and finite, or there is no attitude yet and ``accel`` cannot provide one. The
+                state is unchanged.
+        """
+        w = _vector('gyro', gyro)
+        if not np.all(np.isfinite(w)):
+            msg = f'gyro: non-finite sample {w.tolist()}'
+            raise FusionInputError(msg)
+        if not (math.isfinite(dt) and dt > 0.0):
+            msg = f'dt: expected a positive finite step, got {dt!r} s'
+            raise FusionInputError(msg)
+        a = None if accel is None else _vector('accel', accel)
+        m = None if mag is None else _vector('mag', mag)
+        accel_ok = _usable(a)
+        mag_ok = _usable(m)
+        cfg = self.config
+
+        if self.q is None or dt > cfg.max_dt:
+            if not accel_ok:
+                msg = 'accel: no usable sample to initialise the attitude from'
+                raise FusionInputError(msg)
+            self.q = orientation_from_accel_mag(a, m if mag_ok else None)  # type: ignore[arg-type]
+            self.status = FusionStatus(initialized=True, reinitialized=True,
+                                       accel_rejected=False, mag_used=mag_ok,
+                                       mag_rejected=m is not None and not mag_ok)
+            return self.q.copy()
+
+        R = quat_to_matrix(self.q)
+        up_est = R[2]  # the world vertical seen in the body frame
+        error = np.zeros(3)
+        weight = 0.0
+        if accel_ok:
+            assert a is not None
+            norm_a = float(np.linalg.norm(a))
+            weight = self.accel_weight(norm_a)
+            error += weight * np.cross(a / norm_a, up_est)
+        mag_used = False
+        mag_rejected = m is not None and not mag_ok
+        if mag_ok:
+            assert m is not None
+            m_n = m / np.linalg.norm(m)
+            h = R @ m_n
+            horizontal = math.hypot(h[0], h[1])
+            if horizontal > 1e-3:
+                # Heading only: the horizontal field seen in the world should point north
+                # (+y). Its error (h_xy x north) is about the vertical, sin(heading error)
+                # whatever the field's inclination, and never tilts the estimate.
+                error += cfg.mag_gain * (h[0] / horizontal) * up_est
+                mag_used = True
+            else:
+                mag_rejected = True
+
+        if cfg.ki > 0.0:
+            self.bias = np.clip(self.bias - cfg.ki * error * dt, -cfg.bias_limit, cfg.bias_limit)
+        omega = w - self.bias + cfg.kp * error
+        q = quat_multiply(self.q, quat_from_rotvec(omega * dt))
+        self.q = q / np.linalg.norm(q)
+        self.status = FusionStatus(initialized=True, reinitialized=False, accel_weight=weight,
+                                   accel_rejected=not accel_ok, mag_used=mag_used,
+                                   mag_rejected=mag_rejected)
+        return self.q.copy()

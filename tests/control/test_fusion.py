@@ -1,0 +1,275 @@
+"""Attitude filter against synthetic IMU streams with known truth, and against ``ahrs``.
+
+Noise levels are the sensors' data-sheet figures at 100 Hz: ITG-3200 0.38 deg/s rms,
+ADXL345 ~4 mg rms, HMC5883L ~2 mG (0.2 uT) rms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+from numpy.typing import NDArray
+import pytest
+
+from myrmex_control.errors import FusionInputError
+from myrmex_control.fusion import FusionConfig, MahonyFilter, orientation_from_accel_mag
+from myrmex_control.quaternion import (
+    angle_between,
+    quat_conjugate,
+    quat_from_euler,
+    quat_multiply,
+    quat_to_matrix,
+    tilt_between,
+)
+
+G = 9.80665
+# Earth field in ENU (tesla): 22 uT horizontal towards north, 40 uT down (mid latitudes).
+MAG_WORLD = np.array([0.0, 22e-6, -40e-6])
+
+
+@dataclass
+class Stream:
+    """Samples at times ``t`` (n,), truth ``q`` (n, 4) xyzw, gyro/accel/mag (n, 3)."""
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    gyro: NDArray[np.float64]
+    accel: NDArray[np.float64]
+    mag: NDArray[np.float64]
+
+
+def make_stream(q_of_t: Callable[[float], NDArray[np.float64]], duration: float,
+                rate: float = 100.0, bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                gyro_noise: float = 0.0066, accel_noise: float = 0.04,
+                mag_noise: float = 0.3e-6, seed: int = 0,
+                accel_world: Callable[[float], NDArray[np.float64]] | None = None) -> Stream:
+    """Sample an IMU moving along ``q_of_t`` (q_world_body xyzw) with bias and white noise.
+
+    The gyro is the exact body rate between samples (from the relative rotation), so the
+    stream is consistent with the truth to integration accuracy.
+    """
+    rng = np.random.default_rng(seed)
+    n = round(duration * rate)
+    dt = 1.0 / rate
+    t = np.arange(n) * dt
+    q = np.array([q_of_t(float(x)) for x in t])
+    gyro = np.zeros((n, 3))
+    for k in range(n):
+        q_next = q_of_t(float(t[k]) + dt)
+        rel = quat_multiply(quat_conjugate(q[k]), q_next)
+        if rel[3] < 0:
+            rel = -rel
+        angle = 2.0 * np.arctan2(np.linalg.norm(rel[:3]), rel[3])
+        axis = rel[:3] / np.linalg.norm(rel[:3]) if angle > 1e-12 else np.zeros(3)
+        # the rate that, integrated over the step ending at this sample, moves q[k-1] to q[k]
+        gyro[k] = axis * angle / dt
+    gyro = np.roll(gyro, 1, axis=0)
+    gyro[0] = gyro[1]
+    accel = np.zeros((n, 3))
+    mag = np.zeros((n, 3))
+    for k in range(n):
+        R = quat_to_matrix(q[k])
+        f_world = np.array([0.0, 0.0, G])
+        if accel_world is not None:
+            f_world = f_world + accel_world(float(t[k]))
+        accel[k] = R.T @ f_world
+        mag[k] = R.T @ MAG_WORLD
+    gyro = gyro + np.asarray(bias) + rng.normal(0.0, gyro_noise, (n, 3))
+    accel = accel + rng.normal(0.0, accel_noise, (n, 3))
+    mag = mag + rng.normal(0.0, mag_noise, (n, 3))
+    return Stream(t, q, gyro, accel, mag)
+
+
+def run_filter(flt: MahonyFilter, s: Stream, use_mag: bool = True) -> NDArray[np.float64]:
+    """Feed a stream sample by sample; returns the (n, 4) estimates."""
+    out = np.zeros_like(s.q)
+    dt = s.t[1] - s.t[0]
+    for k in range(len(s.t)):
+        out[k] = flt.update(s.gyro[k], s.accel[k], s.mag[k] if use_mag else None, dt)
+    return out
+
+
+def tilt_errors_deg(est: NDArray[np.float64], truth: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.degrees([tilt_between(a, b) for a, b in zip(est, truth, strict=True)])
+
+
+def static(roll: float, pitch: float, yaw: float) -> Callable[[float], NDArray[np.float64]]:
+    q = quat_from_euler(math.radians(roll), math.radians(pitch), math.radians(yaw))
+    return lambda _t: q
+
+
+def rocking(t: float) -> NDArray[np.float64]:
+    """Body rocking like a walking hexapod: +-8 deg roll, +-5 deg pitch, slow yaw drift."""
+    return quat_from_euler(math.radians(8.0) * math.sin(2 * math.pi * 0.7 * t),
+                           math.radians(5.0) * math.sin(2 * math.pi * 1.1 * t + 0.5),
+                           0.05 * t)
+
+
+BIAS = (0.02, -0.03, 0.015)  # rad/s, about 1-2 deg/s as an uncalibrated ITG-3200
+
+
+@pytest.mark.parametrize(('roll', 'pitch', 'yaw'), [
+    (0.0, 0.0, 0.0), (20.0, 0.0, 45.0), (0.0, -20.0, -120.0), (-15.0, 25.0, 170.0),
+    (30.0, -30.0, 10.0),
+])
+def test_static_tilt_converges_with_bias_from_a_wrong_start(roll, pitch, yaw):
+    s = make_stream(static(roll, pitch, yaw), 40.0, bias=BIAS, seed=1)
+    flt = MahonyFilter(q0=quat_from_euler(0.3, -0.3, 1.0))  # 17-57 deg off
+    est = run_filter(flt, s)
+    err = tilt_errors_deg(est, s.q)
+    last = s.t >= 30.0
+    assert err[last].max() < 0.5, f'static tilt error {err[last].max():.3f} deg'
+    np.testing.assert_allclose(flt.bias, BIAS, atol=2e-3)
+    heading = np.degrees(angle_between(est[-1], s.q[-1]))
+    assert heading < 1.0
+
+
+def test_initialisation_from_accel_and_mag_is_immediately_right():
+    s = make_stream(static(12.0, -7.0, 60.0), 1.0, seed=2)
+    flt = MahonyFilter()
+    q = flt.update(s.gyro[0], s.accel[0], s.mag[0], 0.01)
+    assert flt.status.reinitialized
+    assert math.degrees(angle_between(q, s.q[0])) < 1.5
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-80, 80), st.floats(-80, 80), st.floats(-179, 179))
+def test_orientation_from_accel_mag_inverts_the_measurement_model(roll, pitch, yaw):
+    q = quat_from_euler(math.radians(roll), math.radians(pitch), math.radians(yaw))
+    R = quat_to_matrix(q)
+    est = orientation_from_accel_mag(R.T @ [0.0, 0.0, G], R.T @ MAG_WORLD)
+    assert math.degrees(angle_between(est, q)) < 1e-6
+    tilt_only = orientation_from_accel_mag(R.T @ [0.0, 0.0, G])
+    assert math.degrees(tilt_between(tilt_only, q)) < 1e-6
+
+
+def test_rocking_body_rms_tilt_error_below_one_degree():
+    s = make_stream(rocking, 40.0, bias=BIAS, seed=3)
+    flt = MahonyFilter()
+    est = run_filter(flt, s)
+    err = tilt_errors_deg(est, s.q)
+    rms = float(np.sqrt(np.mean(err[s.t >= 20.0] ** 2)))
+    assert rms < 1.0, f'RMS tilt error while rocking {rms:.3f} deg'
+
+
+def test_accelerometer_gate_rejects_impacts():
+    """Foot impacts (2 g spikes) must not tilt the estimate; without the gate they do."""
+    def impacts(t: float) -> NDArray[np.float64]:
+        phase = (t % 0.75) / 0.75
+        return np.array([12.0, -9.0, 10.0]) if phase < 0.08 else np.zeros(3)
+
+    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=impacts)
+    gated = tilt_errors_deg(run_filter(MahonyFilter(), s), s.q)
+    ungated = tilt_errors_deg(run_filter(
+        MahonyFilter(FusionConfig(accel_gate_low=10.0, accel_gate_high=11.0)), s), s.q)
+    last = s.t >= 20.0
+    assert gated[last].max() < 0.5
+    assert ungated[last].max() > 2.0 * gated[last].max()
+
+
+def test_disturbed_magnetometer_does_not_tilt_the_estimate():
+    """A field rotated 40 deg (steel nearby) moves the heading only."""
+    s = make_stream(static(10.0, 10.0, 0.0), 30.0, bias=BIAS, seed=5)
+    R = quat_to_matrix(s.q[0])
+    bad = quat_to_matrix(quat_from_euler(0.7, 0.0, 0.0))
+    s.mag = np.array([R.T @ (bad @ MAG_WORLD) for _ in s.t])
+    err = tilt_errors_deg(run_filter(MahonyFilter(), s), s.q)
+    assert err[s.t >= 20.0].max() < 0.5
+
+
+def test_non_finite_gyro_and_bad_dt_are_refused_and_leave_state_unchanged():
+    flt = MahonyFilter()
+    flt.update([0.0, 0.0, 0.0], [0.0, 0.0, G], None, 0.01)
+    q, b = flt.q.copy(), flt.bias.copy()
+    with pytest.raises(FusionInputError, match=r'gyro: non-finite sample'):
+        flt.update([math.nan, 0.0, 0.0], [0.0, 0.0, G], None, 0.01)
+    with pytest.raises(FusionInputError, match=r'dt: expected a positive finite step'):
+        flt.update([0.0, 0.0, 0.0], [0.0, 0.0, G], None, 0.0)
+    with pytest.raises(FusionInputError, match=r'dt: expected a positive finite step'):
+        flt.update([0.0, 0.0, 0.0], [0.0, 0.0, G], None, math.inf)
+    with pytest.raises(FusionInputError, match=r'gyro: expected a \(3,\) vector'):
+        flt.update([0.0, 0.0], [0.0, 0.0, G], None, 0.01)
+    np.testing.assert_array_equal(flt.q, q)
+    np.testing.assert_array_equal(flt.bias, b)
+
+
+def test_nan_accel_and_mag_are_skipped_not_used():
+    flt = MahonyFilter()
+    flt.update([0.0, 0.0, 0.0], [0.0, 0.0, G], [0.0, 1.0, -1.0], 0.01)
+    flt.update([0.0, 0.0, 0.1], [math.nan, 0.0, G], [math.nan, 1.0, -1.0], 0.01)
+    assert flt.status.accel_rejected and flt.status.mag_rejected
+    assert flt.status.accel_weight == 0.0 and not flt.status.mag_used
+    assert np.all(np.isfinite(flt.q))
+    # pure gyro propagation: 0.1 rad/s for 10 ms about z
+    assert math.isclose(angle_between(flt.q, [0.0, 0.0, 0.0, 1.0]), 1e-3, rel_tol=1e-6)
+
+
+def test_no_attitude_without_a_usable_accelerometer_sample():
+    with pytest.raises(FusionInputError, match=r'accel: no usable sample to initialise'):
+        MahonyFilter().update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None, 0.01)
+    with pytest.raises(FusionInputError, match=r'accel: cannot initialise the attitude'):
+        orientation_from_accel_mag([math.nan, 0.0, 1.0])
+
+
+def test_gap_reinitialises_attitude_and_keeps_bias():
+    flt = MahonyFilter(bias0=[0.01, 0.0, 0.0], q0=quat_from_euler(0.5, 0.0, 0.0))
+    R = quat_to_matrix(quat_from_euler(0.1, 0.0, 0.0))
+    q = flt.update([0.0, 0.0, 0.0], R.T @ [0.0, 0.0, G], None, 2.0)
+    assert flt.status.reinitialized
+    assert math.degrees(tilt_between(q, quat_from_euler(0.1, 0.0, 0.0))) < 1e-6
+    np.testing.assert_array_equal(flt.bias, [0.01, 0.0, 0.0])
+
+
+def test_config_rejects_inverted_gate():
+    with pytest.raises(ValueError, match=r'FusionConfig.accel_gate_high: invalid value'):
+        FusionConfig(accel_gate_low=0.3, accel_gate_high=0.2)
+
+
+# --- comparison against the independent implementation in ``ahrs`` ------------------------
+# ahrs quaternions are (w, x, y, z); its Mahony filter works in ENU with the same
+# q_world_body meaning (gravity reference +z, field reference north +y), so only the
+# component order differs. Its gyro integration is first order; ours is exact.
+
+def _to_xyzw(q_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.column_stack([q_wxyz[:, 1:], q_wxyz[:, :1]])
+
+
+def _to_wxyz(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.concatenate([q_xyzw[3:], q_xyzw[:3]])
+
+
+def test_matches_ahrs_mahony_imu_on_the_same_stream():
+    ahrs_filters = pytest.importorskip('ahrs.filters')
+    s = make_stream(rocking, 20.0, bias=BIAS, seed=6)
+    q0 = s.q[0]
+    ref = ahrs_filters.Mahony(gyr=s.gyro, acc=s.accel, frequency=100.0, k_P=1.0, k_I=0.3,
+                              q0=_to_wxyz(q0))
+    theirs = _to_xyzw(ref.Q)
+    # ahrs starts at q0 and updates from sample 1 on; ours updated from sample 0 as well
+    flt = MahonyFilter(FusionConfig(kp=1.0, ki=0.3, accel_gate_low=10.0, accel_gate_high=11.0),
+                       q0=q0)
+    ours = np.array([flt.update(s.gyro[k], s.accel[k], None, 0.01) for k in range(1, len(s.t))])
+    diff = np.degrees([angle_between(a, b) for a, b in zip(ours, theirs[1:], strict=True)])
+    assert diff.max() < 0.1, f'max difference to ahrs.Mahony {diff.max():.4f} deg'
+
+
+def test_tilt_agrees_with_ahrs_madgwick_marg_and_beats_it_on_bias():
+    """Madgwick has no bias state: with a biased gyro its tilt error is larger than ours."""
+    ahrs_filters = pytest.importorskip('ahrs.filters')
+    s = make_stream(rocking, 30.0, bias=BIAS, seed=7)
+    ours = run_filter(MahonyFilter(q0=s.q[0]), s)
+    ref = ahrs_filters.Madgwick(gyr=s.gyro, acc=s.accel, mag=s.mag * 1e6, frequency=100.0,
+                                gain=0.1, q0=_to_wxyz(s.q[0]))
+    theirs = _to_xyzw(ref.Q)
+    last = s.t >= 15.0
+    ours_err = tilt_errors_deg(ours, s.q)[last]
+    theirs_err = tilt_errors_deg(theirs, s.q)[last]
+    between = np.degrees([tilt_between(a, b) for a, b in zip(ours[last], theirs[last],
+                                                             strict=True)])
+    assert between.max() < 3.0
+    assert np.sqrt(np.mean(ours_err ** 2)) < np.sqrt(np.mean(theirs_err ** 2))
