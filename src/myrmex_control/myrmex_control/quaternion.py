@@ -116,7 +116,9 @@ def angle_between(p: ArrayLike, q: ArrayLike) -> float:
     """Angle (rad, in ``[0, pi]``) of the rotation taking ``(4,)`` quaternion ``p`` to ``q``."""
     a = np.asarray(p, dtype=float) / np.linalg.norm(p)
     b = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return 2.0 * math.acos(min(1.0, abs(float(np.dot(a, b)))))
+    rel = quat_multiply(quat_conjugate(a), b)
+    # atan2 keeps full precision near zero, where acos(dot) loses half the digits.
+    return 2.0 * math.atan2(float(np.linalg.norm(rel[:3])), abs(float(rel[3])))
 
 
 def tilt_between(p: ArrayLike, q: ArrayLike) -> float:
@@ -126,4 +128,4 @@ def tilt_between(p: ArrayLike, q: ArrayLike) -> float:
     """
     up_p = quat_to_matrix(p)[2]
     up_q = quat_to_matrix(q)[2]
-    return math.acos(max(-1.0, min(1.0, float(np.dot(up_p, up_q)))))
+    return math.atan2(float(np.linalg.norm(np.cross(up_p, up_q))), float(np.dot(up_p, up_q)))
