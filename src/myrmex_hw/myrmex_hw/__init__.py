@@ -1,1 +1,1 @@
-"""Myrmex hardware: servo-bus codecs and transports, IMU-board protocol, their nodes and emulators."""
+"""Myrmex hardware: servo-bus codecs, transports, IMU-board protocol, nodes and emulators."""

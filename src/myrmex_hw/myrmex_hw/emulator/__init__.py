@@ -1,1 +1,1 @@
-"""Servo-bus and IMU-board emulators on pseudo-terminals, with wire timing and injectable faults."""
+"""Servo-bus and IMU-board emulators on pseudo-terminals, with wire timing and faults."""
