@@ -1,0 +1,20 @@
+# posture_controller parameters (descriptions and ranges: myrmex_control/posture_params.py).
+posture_controller:
+  ros__parameters:
+    period: 0.075            # s, the paper's T_s; 0.005 also supported
+    tick_source: timer       # timer | imu
+    k_pitch: 0.25
+    k_roll: 0.5
+    k_height: 0.1
+    gain_reference_period: 0.075
+    default_height: 0.1      # m, base_link above the stance feet
+    max_body_rate: 0.6       # rad/s
+    max_body_speed: 0.15     # m/s
+    wbk_form: exact          # paper | exact | position
+    attitude_control: true
+    height_control: true
+    imu_timeout: 0.1
+    joint_states_timeout: 0.1
+    gait_timeout: 0.5
+    body_pose_timeout: 0.0
+    max_backoff: 4

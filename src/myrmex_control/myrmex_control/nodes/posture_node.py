@@ -1,0 +1,234 @@
+"""``posture_controller``: rclpy adapter over :class:`myrmex_control.posture.PostureCore`.
+
+Subscribes ``imu/data``, ``joint_states`` (sensor QoS), ``gait/swing_targets``,
+``gait/body_twist``, ``body_pose`` (reliable, depth 10). Publishes ``joint_commands``
+(sensor_msgs/JointState, all 18 joints, header.stamp = the tick time), ``posture/stability_margin``
+(std_msgs/Float64, m), ``posture/tick_inputs`` (diagnostic_msgs/DiagnosticStatus, format in
+:mod:`myrmex_control.posture`) and ``/diagnostics``.
+
+A tick runs on a timer of period ``period`` on the node clock (sim time under
+``use_sim_time``), or, with ``tick_source: imu``, on every ``imu/data`` sample (for a control
+rate equal to the IMU rate with the least latency). The clock is read once per tick.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistStamped
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
+
+from myrmex_control.posture import (
+    INPUT_KEYS,
+    JOINT_NAMES,
+    BodyPoseRef,
+    BodyTwist,
+    ImuAttitude,
+    JointSample,
+    PostureCore,
+    PostureInputs,
+    PostureState,
+    SwingTargets,
+    quat_to_roll_pitch,
+)
+from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_kinematics.params import ParameterConfigError
+
+_JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
+
+
+def _stamp_s(header: Any) -> float:
+    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+class PostureControllerNode(Node):
+    """The whole-body posture controller node."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('posture_controller', **kwargs)
+        self._params = TABLE.declare(self, on_change=self._on_params)
+        from myrmex_kinematics import load_model
+
+        self._core = PostureCore(load_model(), config_from_params(self._params.values))
+        self._state = PostureState()
+        self._latest: dict[str, Any] = dict.fromkeys(INPUT_KEYS)
+        self._stamps_ns: dict[str, int | None] = dict.fromkeys(INPUT_KEYS)
+        self._js_positions = np.full(18, math.nan)
+        self._ticks = 0
+        self._last_status_log = ''
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_cmd = self.create_publisher(JointState, 'joint_commands', reliable)
+        self._pub_margin = self.create_publisher(Float64, 'posture/stability_margin', reliable)
+        self._pub_inputs = self.create_publisher(DiagnosticStatus, 'posture/tick_inputs',
+                                                 reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.create_subscription(Imu, 'imu/data', self._on_imu, qos_profile_sensor_data)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
+                                 qos_profile_sensor_data)
+        self.create_subscription(JointState, 'gait/swing_targets', self._on_swing, reliable)
+        self.create_subscription(TwistStamped, 'gait/body_twist', self._on_twist, reliable)
+        self.create_subscription(PoseStamped, 'body_pose', self._on_pose, reliable)
+        self._timer = None
+        if self._params['tick_source'] == 'timer':
+            self._timer = self.create_timer(float(self._params['period']), self._on_timer)
+        self.get_logger().info(
+            f'posture controller: period {self._params["period"]} s, '
+            f'wbk_form {self._params["wbk_form"]}, k_pitch {self._params["k_pitch"]}, '
+            f'k_roll {self._params["k_roll"]}, tick on {self._params["tick_source"]}')
+
+    # -- parameters
+
+    def _on_params(self, values: Any) -> None:
+        self._core = self._core.with_config(config_from_params(values))
+
+    # -- inputs
+
+    def _on_imu(self, msg: Imu) -> None:
+        q = msg.orientation
+        try:
+            roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
+        except ValueError:
+            self.get_logger().warning('imu/data with a zero quaternion ignored',
+                                      throttle_duration_sec=5.0)
+            return
+        self._latest['imu'] = ImuAttitude(_stamp_s(msg.header), roll, pitch)
+        self._stamps_ns['imu'] = _stamp_ns(msg.header)
+        if self._params['tick_source'] == 'imu':
+            self._tick()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        for name, pos in zip(msg.name, msg.position, strict=False):
+            k = _JOINT_INDEX.get(name)
+            if k is not None:
+                self._js_positions[k] = pos
+        if np.all(np.isfinite(self._js_positions)):
+            self._latest['joint_states'] = JointSample(
+                _stamp_s(msg.header), self._js_positions.reshape(6, 3).copy())
+            self._stamps_ns['joint_states'] = _stamp_ns(msg.header)
+
+    def _on_swing(self, msg: JointState) -> None:
+        targets = dict(zip(msg.name, (float(p) for p in msg.position), strict=False))
+        self._latest['swing_targets'] = SwingTargets(_stamp_s(msg.header), targets)
+        self._stamps_ns['swing_targets'] = _stamp_ns(msg.header)
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        lin, ang = msg.twist.linear, msg.twist.angular
+        self._latest['body_twist'] = BodyTwist(
+            _stamp_s(msg.header), np.array([lin.x, lin.y, lin.z]), np.array([ang.x, ang.y, ang.z]))
+        self._stamps_ns['body_twist'] = _stamp_ns(msg.header)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        o = msg.pose.orientation
+        try:
+            roll, pitch = quat_to_roll_pitch(o.x, o.y, o.z, o.w)
+        except ValueError:
+            self.get_logger().warning('body_pose with a zero quaternion ignored',
+                                      throttle_duration_sec=5.0)
+            return
+        self._latest['body_pose'] = BodyPoseRef(_stamp_s(msg.header), float(msg.pose.position.z),
+                                                roll, pitch)
+        self._stamps_ns['body_pose'] = _stamp_ns(msg.header)
+
+    # -- the tick
+
+    def _on_timer(self) -> None:
+        self._tick()
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        t = now.nanoseconds * 1e-9
+        inputs = PostureInputs(**self._latest)
+        stamps_ns = dict(self._stamps_ns)
+        cmd, self._state = self._core.tick(t, self._state, inputs)
+        self._ticks += 1
+        stamp = now.to_msg()
+        if cmd.q is not None:
+            out = JointState()
+            out.header.stamp = stamp
+            out.name = list(JOINT_NAMES)
+            out.position = [float(x) for x in cmd.q.reshape(18)]
+            out.velocity = [float(x) for x in cmd.qdot.reshape(18)]
+            self._pub_cmd.publish(out)
+            if math.isfinite(cmd.margin):
+                self._pub_margin.publish(Float64(data=float(cmd.margin)))
+        record = DiagnosticStatus(name='posture_controller/tick_inputs',
+                                  message=str(now.nanoseconds), hardware_id='myrmex')
+        record.values = [KeyValue(key=k, value='none' if stamps_ns[k] is None else
+                                  str(stamps_ns[k])) for k in INPUT_KEYS]
+        self._pub_inputs.publish(record)
+        self._report(cmd, stamp)
+
+    def _report(self, cmd: Any, stamp: Any) -> None:
+        st = cmd.status
+        text = '; '.join(st.messages)
+        if st.held or st.unreachable or st.clamped:
+            self.get_logger().warning(text, throttle_duration_sec=2.0)
+        every = max(1, round(1.0 / float(self._params['period'])))
+        if text == self._last_status_log and self._ticks % every:
+            return
+        self._last_status_log = text
+        level = DiagnosticStatus.OK
+        if st.held or st.unreachable:
+            level = DiagnosticStatus.WARN if not (st.held and cmd.q is None) else \
+                DiagnosticStatus.ERROR
+        elif st.clamped:
+            level = DiagnosticStatus.WARN
+        status = DiagnosticStatus(level=level, name='posture_controller', hardware_id='myrmex',
+                                  message=text or 'ok')
+        status.values = [
+            KeyValue(key='stance_legs', value=''.join(
+                str(i + 1) for i in range(6) if cmd.stance[i])),
+            KeyValue(key='stability_margin_m', value=f'{cmd.margin:.4f}'),
+            KeyValue(key='roll_error_deg', value=f'{math.degrees(cmd.roll_error):.3f}'),
+            KeyValue(key='pitch_error_deg', value=f'{math.degrees(cmd.pitch_error):.3f}'),
+            KeyValue(key='height_m', value=f'{cmd.height:.4f}'),
+            KeyValue(key='stale_inputs', value=','.join(st.stale)),
+            KeyValue(key='unreachable', value=str(st.unreachable).lower()),
+            KeyValue(key='ticks', value=str(self._ticks)),
+        ]
+        self._pub_diag.publish(DiagnosticArray(header=_header(stamp), status=[status]))
+
+
+def _header(stamp: Any) -> Any:
+    from std_msgs.msg import Header
+
+    return Header(stamp=stamp)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the posture controller until shutdown; exit non-zero on a configuration error."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PostureControllerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterConfigError, ValueError) as exc:
+        if node is None:
+            rclpy.logging.get_logger('posture_controller').fatal(f'cannot start: {exc}')
+            rclpy.try_shutdown()
+            sys.exit(1)
+        raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

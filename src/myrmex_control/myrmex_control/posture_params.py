@@ -1,0 +1,79 @@
+"""Parameter table of the ``posture_controller`` node and its mapping to :class:`PostureConfig`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from myrmex_control.posture import WBK_FORMS, PostureConfig
+from myrmex_kinematics.params import ParamSpec, ParamTable
+
+__all__ = ['TABLE', 'config_from_params']
+
+
+def _check_gain_stability(values: Mapping[str, Any]) -> list[str]:
+    # One period of loop delay (sensing + actuation) is assumed: stable iff K T_s / T_gain < 1.
+    errors = []
+    for name in ('k_pitch', 'k_roll', 'k_height'):
+        g = float(values[name]) * float(values['period']) / float(values['gain_reference_period'])
+        if g >= 1.0:
+            errors.append(f'{name}: {values[name]} x period / gain_reference_period = {g:.3g} '
+                          '>= 1 makes the loop unstable with one period of delay')
+    return errors
+
+
+TABLE = ParamTable([
+    ParamSpec('period', 0.075, 'control period T_s (s)', (0.001, 0.5), read_only=True),
+    ParamSpec('tick_source', 'timer', 'what starts a tick: a timer of period T_s on the node '
+              'clock, or every imu/data sample', choices=('timer', 'imu'), read_only=True),
+    ParamSpec('k_pitch', 0.25, 'pitch gain: fraction of the pitch error removed per '
+              'gain_reference_period', (0.0, 1.5)),
+    ParamSpec('k_roll', 0.5, 'roll gain: fraction of the roll error removed per '
+              'gain_reference_period', (0.0, 1.5)),
+    ParamSpec('k_height', 0.1, 'height gain, same convention as the attitude gains', (0.0, 1.0)),
+    ParamSpec('gain_reference_period', 0.075, "period the gains refer to (s); the paper's T_s",
+              (0.001, 1.0)),
+    ParamSpec('default_height', 0.1, 'body height reference until body_pose arrives (m), '
+              'height of base_link above the stance feet along gravity', (0.03, 0.25)),
+    ParamSpec('max_body_rate', 0.6, 'limit of the roll and pitch correction rates (rad/s)',
+              (0.0, 5.0)),
+    ParamSpec('max_body_speed', 0.15, 'limit of the body translation rate (m/s)', (0.0, 1.0)),
+    ParamSpec('wbk_form', 'exact', "whole-body kinematics for the stance legs: the paper's "
+              'rate law (22), the exact rate law (foot positions), or position level',
+              choices=WBK_FORMS),
+    ParamSpec('attitude_control', True, 'correct roll and pitch towards body_pose (false: '
+              'the "without posture control" runs)'),
+    ParamSpec('height_control', True, 'correct the body height towards body_pose'),
+    ParamSpec('imu_timeout', 0.1, 'imu/data older than this holds the command (s); 0: never',
+              (0.0, 10.0)),
+    ParamSpec('joint_states_timeout', 0.1, 'joint_states older than this holds the command '
+              '(s); 0: never', (0.0, 10.0)),
+    ParamSpec('gait_timeout', 0.5, 'gait inputs older than this: zero twist, swing legs hold '
+              '(s); 0: never', (0.0, 10.0)),
+    ParamSpec('body_pose_timeout', 0.0, 'body_pose older than this falls back to the default '
+              'reference (s); 0: never', (0.0, 1000.0)),
+    ParamSpec('max_backoff', 4, 'halvings of an infeasible stance step before holding',
+              (0, 10)),
+], cross_checks=[_check_gain_stability])
+
+
+def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
+    """The core settings for a validated set of parameter values."""
+    return PostureConfig(
+        period=float(values['period']),
+        k_pitch=float(values['k_pitch']),
+        k_roll=float(values['k_roll']),
+        gain_reference_period=float(values['gain_reference_period']),
+        k_height=float(values['k_height']),
+        default_height=float(values['default_height']),
+        max_body_rate=float(values['max_body_rate']),
+        max_body_speed=float(values['max_body_speed']),
+        wbk_form=str(values['wbk_form']),
+        attitude_control=bool(values['attitude_control']),
+        height_control=bool(values['height_control']),
+        imu_timeout=float(values['imu_timeout']),
+        joint_states_timeout=float(values['joint_states_timeout']),
+        gait_timeout=float(values['gait_timeout']),
+        body_pose_timeout=float(values['body_pose_timeout']),
+        max_backoff=int(values['max_backoff']),
+    )
