@@ -1,0 +1,69 @@
+"""Injectable faults shared by the emulators, and their command-line syntax."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import random
+
+__all__ = ['FAULT_KINDS', 'Fault', 'parse_fault']
+
+FAULT_KINDS = ('drop', 'corrupt', 'delay', 'silent', 'vanish')
+
+
+@dataclass
+class Fault:
+    """One fault.
+
+    Attributes:
+        kind: ``drop`` (a reply is not sent), ``corrupt`` (one bit flipped on the wire),
+            ``delay`` (replies ``delay`` s late), ``silent`` (servo stops answering),
+            ``vanish`` (the port disappears for ``duration`` s, then comes back).
+        servo: servo id it applies to, or None for every servo.
+        rate: probability per frame (drop, corrupt, delay).
+        delay: seconds (delay).
+        duration: seconds (vanish); ``after`` s from injection.
+        where: ``reply`` or ``request`` (corrupt): the byte flipped is in the servo's
+            reply, or in the host's request as it crosses the wire (the servo then sees a
+            bad checksum, and on a single wire the host reads the flipped echo).
+        after: seconds from injection before the fault starts.
+    """
+
+    kind: str
+    servo: int | None = None
+    rate: float = 1.0
+    delay: float = 0.0
+    duration: float = 1.0
+    where: str = 'reply'
+    after: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            msg = f'unknown fault {self.kind!r} (expected one of {", ".join(FAULT_KINDS)})'
+            raise ValueError(msg)
+        if self.where not in ('reply', 'request'):
+            msg = f'fault where={self.where!r}: expected reply or request'
+            raise ValueError(msg)
+
+    def hits(self, rng: random.Random, servo: int | None) -> bool:
+        """Whether this fault applies to one frame of ``servo`` now."""
+        if self.servo is not None and servo != self.servo:
+            return False
+        return self.rate >= 1.0 or rng.random() < self.rate
+
+
+def parse_fault(text: str) -> Fault:
+    """Parse ``KIND[:key=value,...]``, e.g. ``silent:servo=5`` or ``corrupt:rate=0.05``."""
+    kind, _, rest = text.partition(':')
+    kwargs: dict[str, object] = {}
+    for item in filter(None, rest.split(',')):
+        key, _, value = item.partition('=')
+        if key == 'servo':
+            kwargs[key] = int(value)
+        elif key in ('rate', 'delay', 'duration', 'after'):
+            kwargs[key] = float(value)
+        elif key == 'where':
+            kwargs[key] = value
+        else:
+            msg = f'fault {text!r}: unknown key {key!r}'
+            raise ValueError(msg)
+    return Fault(kind, **kwargs)  # type: ignore[arg-type]
