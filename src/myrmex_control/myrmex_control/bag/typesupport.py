@@ -21,7 +21,7 @@ import sys
 
 from .errors import TypeNotFoundError
 
-__all__ = ['full_definition', 'split_type_name', 'type_hash']
+__all__ = ['full_definition', 'message_class', 'split_type_name', 'type_hash']
 
 _TYPE_RE = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$')
 # Field types at the start of a line, as rosbag2's message_definition_cache matches them.
@@ -120,3 +120,21 @@ def type_hash(type_name: str) -> str:
             return str(entry['hash_string'])
     msg = f'{path} has no type hash for {full}'
     raise TypeNotFoundError(msg)
+
+
+def message_class(type_name: str) -> type:
+    """The generated Python class of ``pkg/msg/Type`` (imports the message package).
+
+    Raises:
+        TypeNotFoundError: the message package or type is not installed.
+    """
+    import importlib
+
+    pkg, sub, name = split_type_name(type_name)
+    try:
+        module = importlib.import_module(f'{pkg}.{sub}')
+        cls = getattr(module, name)
+    except (ImportError, AttributeError):
+        msg = f'message type {type_name} is not installed (no Python module {pkg}.{sub}.{name})'
+        raise TypeNotFoundError(msg) from None
+    return cls  # type: ignore[no-any-return]
