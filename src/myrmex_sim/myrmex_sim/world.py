@@ -1,0 +1,390 @@
+"""The pybullet world: one physics client owned by :class:`World`, passed to every call.
+
+Bodies: the ground plane and terrain (static), the robot loaded from its URDF, and the
+test rigs (the tilting platform and the per-leg pads), which are driven kinematically:
+each step their joints are reset to the scripted position and velocity, so the contacts
+see the rig's true motion, and a stiff motor holds them during the step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+import pybullet as pb
+
+from myrmex_sim.errors import ModelError
+from myrmex_sim.robot import JOINT_NAMES, N_LEGS
+from myrmex_sim.scenarios import BlockRig, PlatformRig
+from myrmex_sim.terrain import Box, Terrain
+
+__all__ = ['BlockBody', 'PlatformBody', 'RobotBody', 'World', 'quat_to_matrix']
+
+FOOT_FRICTION = 0.9
+GROUND_FRICTION = 1.0
+_RIG_FORCE = 1e5
+
+
+def quat_to_matrix(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation matrix of the unit quaternion ``q = (x, y, z, w)``, shape ``(3, 3)``."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@dataclass
+class BaseState:
+    """Pose and velocity of ``base_link`` (its frame origin), world frame.
+
+    Attributes:
+        position: m, ``(3,)``.
+        orientation: quaternion ``(x, y, z, w)``.
+        R: rotation world <- base_link, ``(3, 3)``.
+        linear: velocity of the base_link origin, m/s, world frame, ``(3,)``.
+        angular: angular velocity, rad/s, world frame, ``(3,)``.
+    """
+
+    position: NDArray[np.float64]
+    orientation: NDArray[np.float64]
+    R: NDArray[np.float64]
+    linear: NDArray[np.float64]
+    angular: NDArray[np.float64]
+
+
+class RobotBody:
+    """The robot in a :class:`World`: joint and link indices and state queries."""
+
+    def __init__(self, client: int, body: int) -> None:
+        self.client = client
+        self.body = body
+        by_joint: dict[str, int] = {}
+        by_link: dict[str, int] = {}
+        parent_of: dict[int, int] = {}
+        for j in range(pb.getNumJoints(body, physicsClientId=client)):
+            info = pb.getJointInfo(body, j, physicsClientId=client)
+            by_joint[info[1].decode()] = j
+            by_link[info[12].decode()] = j
+            parent_of[j] = info[16]
+        missing = [n for n in JOINT_NAMES if n not in by_joint]
+        if missing:
+            msg = f'robot model: URDF has no joint(s) {", ".join(missing)}'
+            raise ModelError(msg)
+        self.joint_indices = np.array([by_joint[n] for n in JOINT_NAMES], dtype=np.intp)
+        # Every link at or below a leg's tibia joint belongs to that leg's foot contact.
+        self.foot_links: list[list[int]] = []
+        for i in range(1, N_LEGS + 1):
+            tibia = by_joint[f'leg{i}_tibia']
+            links = [tibia]
+            for j in sorted(parent_of):
+                if parent_of[j] in links:
+                    links.append(j)
+            self.foot_links.append(links)
+        self._leg_of_link = {link: leg for leg, links in enumerate(self.foot_links)
+                             for link in links}
+        self.tip_links = [by_link.get(f'leg{i}_foot', self.foot_links[i - 1][-1])
+                          for i in range(1, N_LEGS + 1)]
+        self.imu_link = by_link.get('imu_link', -1)
+        dyn = pb.getDynamicsInfo(body, -1, physicsClientId=client)
+        self._inertial_pos = np.asarray(dyn[3], dtype=np.float64)
+        self._inertial_orn = np.asarray(dyn[4], dtype=np.float64)
+        inv = pb.invertTransform(dyn[3], dyn[4])
+        self._com_to_link = (np.asarray(inv[0]), np.asarray(inv[1]))
+        for links in self.foot_links:
+            for link in links:
+                pb.changeDynamics(body, link, lateralFriction=FOOT_FRICTION,
+                                  physicsClientId=client)
+
+    def total_mass(self) -> float:
+        """Sum of all link masses, kg."""
+        n = pb.getNumJoints(self.body, physicsClientId=self.client)
+        return float(sum(pb.getDynamicsInfo(self.body, j, physicsClientId=self.client)[0]
+                         for j in range(-1, n)))
+
+    def reset(self, q: NDArray[np.float64], position: NDArray[np.float64],
+              orientation: NDArray[np.float64] | None = None) -> None:
+        """Teleport: joints to ``q`` (rad, ``(18,)``), base_link to ``position`` (m, world)."""
+        if orientation is None:
+            orientation = np.array([0.0, 0.0, 0.0, 1.0])
+        for idx, value in zip(self.joint_indices, q, strict=True):
+            pb.resetJointState(self.body, int(idx), float(value), 0.0,
+                               physicsClientId=self.client)
+        # pybullet places the inertial frame; convert from the link frame.
+        com_pos, com_orn = pb.multiplyTransforms(position.tolist(), orientation.tolist(),
+                                                 self._inertial_pos.tolist(),
+                                                 self._inertial_orn.tolist())
+        pb.resetBasePositionAndOrientation(self.body, com_pos, com_orn,
+                                           physicsClientId=self.client)
+        pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+
+    def drive(self, setpoint: NDArray[np.float64], rate: NDArray[np.float64],
+              torque: float, kp: float, kd: float) -> None:
+        """Position servos: follow ``setpoint`` (rad) and ``rate`` (rad/s), ≤ ``torque`` N·m."""
+        n = len(self.joint_indices)
+        pb.setJointMotorControlArray(
+            self.body, self.joint_indices.tolist(), pb.POSITION_CONTROL,
+            targetPositions=setpoint.tolist(), targetVelocities=rate.tolist(),
+            forces=[torque] * n, positionGains=[kp] * n, velocityGains=[kd] * n,
+            physicsClientId=self.client)
+
+    def joint_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.float64]]:
+        """Positions (rad), velocities (rad/s) and motor torques (N·m), each ``(18,)``."""
+        states = pb.getJointStates(self.body, self.joint_indices.tolist(),
+                                   physicsClientId=self.client)
+        q = np.fromiter((s[0] for s in states), np.float64, len(states))
+        qd = np.fromiter((s[1] for s in states), np.float64, len(states))
+        tau = np.fromiter((s[3] for s in states), np.float64, len(states))
+        return q, qd, tau
+
+    def base_state(self) -> BaseState:
+        """Pose and velocity of the base_link frame origin, world frame."""
+        com_pos, com_orn = pb.getBasePositionAndOrientation(self.body,
+                                                            physicsClientId=self.client)
+        lin, ang = pb.getBaseVelocity(self.body, physicsClientId=self.client)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, self._com_to_link[0].tolist(),
+                                         self._com_to_link[1].tolist())
+        position = np.asarray(pos)
+        orientation = np.asarray(orn)
+        angular = np.asarray(ang)
+        linear = np.asarray(lin) + np.cross(angular, position - np.asarray(com_pos))
+        return BaseState(position, orientation, quat_to_matrix(orientation), linear, angular)
+
+    def foot_forces(self) -> NDArray[np.float64]:
+        """Total normal contact force on each leg's tibia and foot links, N, ``(6,)``."""
+        forces = np.zeros(N_LEGS)
+        for c in pb.getContactPoints(bodyA=self.body, physicsClientId=self.client):
+            leg = self._leg_of_link.get(c[3])
+            if leg is not None:
+                forces[leg] += c[9]
+        return forces
+
+    def tip_positions(self) -> NDArray[np.float64]:
+        """World positions of the six foot tips (link frames), m, ``(6, 3)``."""
+        states = pb.getLinkStates(self.body, self.tip_links, physicsClientId=self.client)
+        return np.array([s[4] for s in states])
+
+    def foot_bottoms(self) -> NDArray[np.float64]:
+        """Lowest z of each leg's foot-contact links (bounding boxes), m, ``(6,)``."""
+        z = np.empty(N_LEGS)
+        for leg, links in enumerate(self.foot_links):
+            z[leg] = min(pb.getAABB(self.body, link, physicsClientId=self.client)[0][2]
+                         for link in links)
+        return z
+
+
+class PlatformBody:
+    """The tilting plate on its pitch-roll gimbal, driven kinematically by its script."""
+
+    def __init__(self, client: int, body: int, rig: PlatformRig) -> None:
+        self.client = client
+        self.body = body
+        self.rig = rig
+
+    def drive(self, t: float, dt: float) -> None:
+        """Put the plate at its scripted angles for time ``t`` (s), with the script's rate."""
+        pitch, roll = self.rig.angles(t)
+        pitch1, roll1 = self.rig.angles(t + dt)
+        rates = ((pitch1 - pitch) / dt, (roll1 - roll) / dt)
+        for j, (angle, rate) in enumerate(zip((pitch, roll), rates, strict=True)):
+            pb.resetJointState(self.body, j, angle, rate, physicsClientId=self.client)
+        pb.setJointMotorControlArray(self.body, [0, 1], pb.POSITION_CONTROL,
+                                     targetPositions=[pitch1, roll1],
+                                     targetVelocities=list(rates), forces=[_RIG_FORCE] * 2,
+                                     physicsClientId=self.client)
+
+    def angles(self) -> tuple[float, float]:
+        """Actual ``(pitch, roll)`` of the plate, rad."""
+        s = pb.getJointStates(self.body, [0, 1], physicsClientId=self.client)
+        return float(s[0][0]), float(s[1][0])
+
+
+class BlockBody:
+    """Six pads, one under each foot, on vertical prismatic joints (Fig. 11)."""
+
+    def __init__(self, client: int, body: int, rig: BlockRig) -> None:
+        self.client = client
+        self.body = body
+        self.rig = rig
+
+    def drive(self, t: float, dt: float) -> None:
+        """Set the pads to their scheduled heights for time ``t`` (s)."""
+        h = self.rig.heights(t)
+        h1 = self.rig.heights(t + dt)
+        rate = (h1 - h) / dt
+        for j in range(N_LEGS):
+            pb.resetJointState(self.body, j, float(h[j]), float(rate[j]),
+                               physicsClientId=self.client)
+        pb.setJointMotorControlArray(self.body, list(range(N_LEGS)), pb.POSITION_CONTROL,
+                                     targetPositions=h1.tolist(),
+                                     targetVelocities=rate.tolist(),
+                                     forces=[_RIG_FORCE] * N_LEGS,
+                                     physicsClientId=self.client)
+
+    def heights(self) -> NDArray[np.float64]:
+        """Actual pad heights above the ground, m, ``(6,)``."""
+        s = pb.getJointStates(self.body, list(range(N_LEGS)), physicsClientId=self.client)
+        return np.array([v[0] for v in s])
+
+
+class World:
+    """A pybullet physics client and the bodies in it.
+
+    Args:
+        physics_rate: physics steps per simulated second, Hz.
+        gui: open the pybullet window instead of running headless (DIRECT).
+        solver_iterations: constraint-solver iterations per step.
+    """
+
+    def __init__(self, physics_rate: int, gui: bool = False,
+                 solver_iterations: int = 50) -> None:
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        if self.client < 0:
+            msg = 'pybullet: cannot connect (is a GUI available?)'
+            raise ModelError(msg)
+        self.dt = 1.0 / physics_rate
+        pb.resetSimulation(physicsClientId=self.client)
+        pb.setGravity(0.0, 0.0, -9.80665, physicsClientId=self.client)
+        pb.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
+                                     numSolverIterations=solver_iterations,
+                                     deterministicOverlappingPairs=1,
+                                     physicsClientId=self.client)
+        self.ground: int | None = None
+        self.terrain_bodies: list[int] = []
+
+    def close(self) -> None:
+        """Disconnect the client (idempotent)."""
+        if self.client >= 0:
+            pb.disconnect(physicsClientId=self.client)
+            self.client = -1
+
+    def step(self) -> None:
+        """Advance the physics by one step."""
+        pb.stepSimulation(physicsClientId=self.client)
+
+    def add_terrain(self, terrain: Terrain) -> None:
+        """Create the ground plane (if the terrain has one), its boxes and heightfield."""
+        c = self.client
+        if terrain.ground:
+            shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+            self.ground = pb.createMultiBody(0.0, shape, physicsClientId=c)
+            pb.changeDynamics(self.ground, -1, lateralFriction=GROUND_FRICTION,
+                              physicsClientId=c)
+        if terrain.boxes:
+            self.terrain_bodies.append(self._add_boxes(terrain.boxes))
+        hf = terrain.heightfield
+        if hf is not None:
+            ny, nx = hf.heights.shape
+            shape = pb.createCollisionShape(
+                pb.GEOM_HEIGHTFIELD, meshScale=[hf.cell, hf.cell, 1.0],
+                heightfieldData=hf.heights.reshape(-1).tolist(),
+                numHeightfieldRows=nx, numHeightfieldColumns=ny,
+                heightfieldTextureScaling=1.0, physicsClientId=c)
+            size_x, size_y = hf.size()
+            # Bullet centres a heightfield on the middle of its height range.
+            z_mid = (float(hf.heights.max()) + float(hf.heights.min())) / 2
+            body = pb.createMultiBody(0.0, shape, basePosition=[
+                hf.origin[0] + size_x / 2, hf.origin[1] + size_y / 2, z_mid],
+                physicsClientId=c)
+            pb.changeDynamics(body, -1, lateralFriction=GROUND_FRICTION, physicsClientId=c)
+            self.terrain_bodies.append(body)
+
+    def _add_boxes(self, boxes: tuple[Box, ...]) -> int:
+        c = self.client
+        bodies = []
+        # One compound body per chunk keeps the broad phase small and creation fast.
+        chunk = 64
+        for k in range(0, len(boxes), chunk):
+            part = boxes[k:k + chunk]
+            shape = pb.createCollisionShapeArray(
+                [pb.GEOM_BOX] * len(part),
+                halfExtents=[list(b.half_extents) for b in part],
+                collisionFramePositions=[list(b.center) for b in part],
+                collisionFrameOrientations=[list(pb.getQuaternionFromEuler(b.rpy))
+                                            for b in part],
+                physicsClientId=c)
+            body = pb.createMultiBody(0.0, shape, physicsClientId=c)
+            pb.changeDynamics(body, -1, lateralFriction=GROUND_FRICTION, physicsClientId=c)
+            bodies.append(body)
+        self.terrain_bodies.extend(bodies[1:])
+        return bodies[0]
+
+    def load_robot(self, urdf: Path) -> RobotBody:
+        """Load the robot URDF (inertias from the file) at 1 m height."""
+        if not Path(urdf).is_file():
+            msg = f'robot model: URDF {urdf} does not exist'
+            raise ModelError(msg)
+        body = pb.loadURDF(str(urdf), [0.0, 0.0, 1.0], flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                           physicsClientId=self.client)
+        if body < 0:
+            msg = f'robot model: pybullet cannot load {urdf}'
+            raise ModelError(msg)
+        return RobotBody(self.client, body)
+
+    def add_platform(self, rig: PlatformRig,
+                     pedestal_xy: NDArray[np.float64] | None = None) -> PlatformBody:
+        """Create the gimbal plate (top face at z = 0) and pedestals at ``pedestal_xy`` (m)."""
+        c = self.client
+        sx, sy, th = rig.size
+        shapes = [pb.GEOM_BOX]
+        halves = [[sx / 2, sy / 2, th / 2]]
+        frames = [[0.0, 0.0, -th / 2]]
+        for xy in (pedestal_xy if pedestal_xy is not None else []):
+            shapes.append(pb.GEOM_BOX)
+            h = rig.pedestal_height
+            halves.append([rig.pedestal_size / 2, rig.pedestal_size / 2, h / 2])
+            frames.append([float(xy[0]), float(xy[1]), h / 2])
+        plate = pb.createCollisionShapeArray(shapes, halfExtents=halves,
+                                             collisionFramePositions=frames,
+                                             physicsClientId=c)
+        body = pb.createMultiBody(
+            baseMass=0.0, baseCollisionShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
+            linkMasses=[1.0, 20.0], linkCollisionShapeIndices=[-1, plate],
+            linkVisualShapeIndices=[-1, -1], linkPositions=[[0, 0, 0], [0, 0, 0]],
+            linkOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
+            linkInertialFramePositions=[[0, 0, 0], [0, 0, 0]],
+            linkInertialFrameOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
+            linkParentIndices=[0, 1], linkJointTypes=[pb.JOINT_REVOLUTE, pb.JOINT_REVOLUTE],
+            linkJointAxis=[[0, 1, 0], [1, 0, 0]], physicsClientId=c)
+        pb.changeDynamics(body, 1, lateralFriction=GROUND_FRICTION, physicsClientId=c)
+        return PlatformBody(c, body, rig)
+
+    def add_blocks(self, rig: BlockRig, foot_xy: NDArray[np.float64]) -> BlockBody:
+        """Create the six pads under the feet at ``foot_xy`` (m, ``(6, 2)``), top at z = 0."""
+        c = self.client
+        depth = max(2 * rig.height, 0.05)
+        n = N_LEGS
+        # The pad hangs below its link frame, so the joint position is the pad's top height.
+        shape = pb.createCollisionShape(pb.GEOM_BOX,
+                                        halfExtents=[rig.size / 2, rig.size / 2, depth / 2],
+                                        collisionFramePosition=[0.0, 0.0, -depth / 2],
+                                        physicsClientId=c)
+        body = pb.createMultiBody(
+            baseMass=0.0, baseCollisionShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
+            linkMasses=[1.0] * n, linkCollisionShapeIndices=[shape] * n,
+            linkVisualShapeIndices=[-1] * n,
+            linkPositions=[[float(x), float(y), 0.0] for x, y in foot_xy],
+            linkOrientations=[[0, 0, 0, 1]] * n,
+            linkInertialFramePositions=[[0, 0, -depth / 2]] * n,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=[0] * n, linkJointTypes=[pb.JOINT_PRISMATIC] * n,
+            linkJointAxis=[[0, 0, 1]] * n, physicsClientId=c)
+        if self.ground is not None:
+            for j in range(n):
+                pb.setCollisionFilterPair(self.ground, body, -1, j, 0, physicsClientId=c)
+        for j in range(n):
+            pb.changeDynamics(body, j, lateralFriction=GROUND_FRICTION, physicsClientId=c)
+        return BlockBody(c, body, rig)
+
+
+def yaw_quaternion(yaw: float) -> NDArray[np.float64]:
+    """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` rad about z."""
+    return np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+
+
+__all__ += ['BaseState', 'yaw_quaternion']
