@@ -66,7 +66,7 @@ def test_a_cut_bag_reads_a_prefix_and_repairs(full_bag: Path, tmp_path_factory, 
     ours = [m.log_time_ns for m in BagReader(bag).messages()]
     expected = [10**9 + i * 10**6 for i in range(len(ours))]
     assert ours == expected and independent == expected  # a prefix, nothing invented
-    assert len(ours) < COUNT
+    assert len(ours) <= COUNT  # a cut inside the summary section loses no message
 
     report = repair_bag(bag)
     assert report.repaired == ['bag_0.mcap'] and report.recovered['bag_0.mcap'] == len(ours)
