@@ -96,8 +96,9 @@ class SerialHmiBus:
 
     def __init__(self, transport: SerialTransport, ids: Sequence[int],
                  read_mode: hmi.ReadMode = hmi.ReadMode.SET_POSITION_REPLY, speed: int = 100,
-                 plausible: tuple[int, int] = (550, 2450), margin: float = 0.02) -> None:
+                 plausible: tuple[int, int] = (550, 2450), margin: float = 0.05) -> None:
         self.transport = transport
+        self.resyncs = 0
         self.ids = tuple(ids)
         self.read_mode = read_mode
         self.speed = speed
@@ -126,7 +127,13 @@ class SerialHmiBus:
         tx = b''.join(frames)
         self.transport.discard_input()
         self.transport.write(tx)
-        rx = self.transport.read(len(tx), self._wire(len(frames)) + self.margin)
+        timeout = self._wire(len(frames)) + self.margin
+        rx = self.transport.read(len(tx), timeout)
+        start = rx.find(frames[0][:hmi.REQUEST_LEN])
+        if start > 0:
+            # Late bytes of an earlier, timed-out cycle came first: realign on our echo.
+            self.resyncs += 1
+            rx = rx[start:] + self.transport.read(start, timeout)
         out: list[bytes | None] = []
         for k in range(len(frames)):
             chunk = rx[k * hmi.FRAME_LEN:(k + 1) * hmi.FRAME_LEN]

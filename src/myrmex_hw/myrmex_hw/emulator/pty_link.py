@@ -41,6 +41,7 @@ class PtyLink:
         tty.setraw(self._slave)
         self.slave_name = os.ttyname(self._slave)
         if self.link:
+            self.link.parent.mkdir(parents=True, exist_ok=True)
             tmp = self.link.with_name(self.link.name + '.tmp')
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()

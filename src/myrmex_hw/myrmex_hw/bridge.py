@@ -1,0 +1,314 @@
+"""Core of the servo bridge: command validation, watchdog and the bus worker thread.
+
+No ROS here. The node passes the time (its clock, sim-time aware) into
+:class:`CommandGate`; :class:`BusWorker` owns the bus in a dedicated thread, takes the
+latest targets from the gate and hands every cycle's result back through a queue, so the
+executor never waits on the serial line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+import math
+import queue
+import threading
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from myrmex_hw.bus import CycleResult, ServoBus
+from myrmex_hw.calibration import JOINT_NAMES, ServoCalibration
+from myrmex_hw.errors import CalibrationError, TransportError
+
+__all__ = ['BusWorker', 'CommandGate', 'GateDecision', 'JointSample', 'WorkerEvent']
+
+
+@dataclass(frozen=True)
+class GateDecision:
+    """Outcome of one command.
+
+    Attributes:
+        accepted: the command is valid; ``ticks`` were adopted as the new targets.
+        reason: why it was rejected (empty when accepted).
+        clamped: joints clamped to their limits.
+        ticks: servo id -> tick of every joint in the command.
+    """
+
+    accepted: bool
+    reason: str = ''
+    clamped: tuple[str, ...] = ()
+    ticks: dict[int, int] = field(default_factory=dict)
+
+
+class CommandGate:
+    """Validates joint commands, clamps them to the limits and keeps the watchdog.
+
+    Args:
+        calibration: the bus calibration.
+        lower: (18,) lower joint limits (rad), :data:`JOINT_NAMES` order.
+        upper: (18,) upper joint limits (rad).
+        reject_margin: a value further than this outside a limit (rad) is rejected rather
+            than clamped: it is a wrong command, not a rounding excursion.
+        command_timeout: seconds without a valid command before the watchdog fires.
+    """
+
+    def __init__(self, calibration: ServoCalibration, lower: Sequence[float],
+                 upper: Sequence[float], reject_margin: float = 0.2,
+                 command_timeout: float = 0.5) -> None:
+        lo = np.asarray(lower, float).reshape(-1)
+        hi = np.asarray(upper, float).reshape(-1)
+        if lo.shape != (18,) or hi.shape != (18,):
+            msg = 'joint limits must have 18 entries each'
+            raise CalibrationError(msg)
+        self.calibration = calibration
+        self.limits: dict[str, tuple[float, float]] = {}
+        for k, name in enumerate(JOINT_NAMES):
+            s_lo, s_hi = calibration.by_name[name].servo_limits()
+            low, high = max(lo[k], s_lo), min(hi[k], s_hi)
+            if not low < high:
+                msg = (f'{name}: joint limits [{lo[k]:.3f}, {hi[k]:.3f}] rad and servo range '
+                       f'[{s_lo:.3f}, {s_hi:.3f}] rad do not overlap; check the calibration')
+                raise CalibrationError(msg)
+            self.limits[name] = (low, high)
+        self.reject_margin = reject_margin
+        self.command_timeout = command_timeout
+        self.targets: dict[int, int] = {}
+        self.last_command_time: float | None = None
+        self.accepted = 0
+        self.rejected = 0
+        self.clamped = 0
+
+    def submit(self, t: float, names: Sequence[str], positions: Sequence[float],
+               velocities: Sequence[float] = ()) -> GateDecision:
+        """Check one command received at time ``t`` (s); adopt it if valid.
+
+        Args:
+            t: receive time (node clock, s).
+            names: joint names.
+            positions: joint angles (rad), same length as ``names``.
+            velocities: optional joint rates (rad/s); checked for finiteness only.
+        """
+        decision = self._check(names, positions, velocities)
+        if decision.accepted:
+            self.targets.update(decision.ticks)
+            self.last_command_time = t
+            self.accepted += 1
+            self.clamped += len(decision.clamped)
+        else:
+            self.rejected += 1
+        return decision
+
+    def _check(self, names: Sequence[str], positions: Sequence[float],
+               velocities: Sequence[float]) -> GateDecision:
+        if len(names) != len(positions):
+            return GateDecision(False, f'{len(names)} names but {len(positions)} positions')
+        if not names:
+            return GateDecision(False, 'no joints in the command')
+        if len(set(names)) != len(names):
+            return GateDecision(False, 'a joint is named twice')
+        unknown = [n for n in names if n not in self.limits]
+        if unknown:
+            return GateDecision(False, f'unknown joints: {", ".join(unknown)}')
+        if velocities and len(velocities) != len(names):
+            return GateDecision(False, f'{len(names)} names but {len(velocities)} velocities')
+        for name, v in zip(names, velocities, strict=False):
+            if not math.isfinite(v):
+                return GateDecision(False, f'{name}: velocity {v!r} is not finite')
+        ticks: dict[int, int] = {}
+        clamped: list[str] = []
+        for name, value in zip(names, positions, strict=True):
+            q = float(value)
+            if not math.isfinite(q):
+                return GateDecision(False, f'{name}: position {q!r} is not finite')
+            low, high = self.limits[name]
+            if q < low - self.reject_margin or q > high + self.reject_margin:
+                return GateDecision(False, f'{name}: {q:.4f} rad is outside the limits '
+                                           f'[{low:.4f}, {high:.4f}] by more than '
+                                           f'{self.reject_margin} rad')
+            if q < low or q > high:
+                clamped.append(name)
+                q = min(max(q, low), high)
+            joint = self.calibration.by_name[name]
+            ticks[joint.servo_id] = joint.to_tick(q)
+        return GateDecision(True, '', tuple(clamped), ticks)
+
+    def expired(self, t: float) -> bool:
+        """True when no valid command arrived for ``command_timeout`` s before ``t``."""
+        return self.last_command_time is None or t - self.last_command_time > self.command_timeout
+
+    def forget(self) -> None:
+        """Drop the targets (after release or deactivate): hold without commanding."""
+        self.targets = {}
+        self.last_command_time = None
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """Joint positions read in one cycle (radians), only joints that answered validly.
+
+    Attributes:
+        names: joint names.
+        positions: joint angles (rad).
+        velocities: finite-difference rates (rad/s), NaN when unknown.
+        result: the raw bus cycle.
+    """
+
+    names: tuple[str, ...]
+    positions: tuple[float, ...]
+    velocities: tuple[float, ...]
+    result: CycleResult
+
+
+@dataclass(frozen=True)
+class WorkerEvent:
+    """A change of the worker's link state (``connected``, ``lost``, ``reconnected``)."""
+
+    kind: str
+    detail: str = ''
+
+
+Targets = Callable[[], dict[int, int] | None]
+
+
+class BusWorker:
+    """Runs bus cycles in its own thread.
+
+    Each cycle writes ``targets()`` (a snapshot; ``None`` or empty = read only) and puts a
+    :class:`JointSample` on :attr:`out`. A lost port puts a ``lost`` event, then the
+    worker retries to open it every ``reconnect_period`` s; on success it pings and
+    resumes. ``notify`` is called after anything is queued (the node's guard condition).
+
+    Args:
+        bus: the servo bus (already open).
+        calibration: joint <-> servo mapping.
+        targets: callable returning the current targets (thread-safe snapshot).
+        period: minimum cycle period (s); 0 runs cycles back to back.
+        reconnect_period: seconds between reopen attempts.
+        notify: called from the worker thread when output is queued.
+        max_speed: readings implying a faster joint (rad/s) are discarded as corrupt.
+    """
+
+    def __init__(self, bus: ServoBus, calibration: ServoCalibration, targets: Targets,
+                 period: float = 0.0, reconnect_period: float = 0.5,
+                 notify: Callable[[], None] | None = None, max_speed: float = 20.0) -> None:
+        self.bus = bus
+        self.calibration = calibration
+        self.targets = targets
+        self.period = period
+        self.reconnect_period = reconnect_period
+        self.notify = notify or (lambda: None)
+        self.max_speed = max_speed
+        self.out: queue.Queue[JointSample | WorkerEvent] = queue.Queue(maxsize=1000)
+        self.cycles = 0
+        self.timeouts: dict[int, int] = dict.fromkeys(calibration.ids, 0)
+        self.errors: dict[int, int] = dict.fromkeys(calibration.ids, 0)
+        self.implausible = 0
+        self.reconnects = 0
+        self.connected = True
+        self.last_error = ''
+        self._release = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._last: dict[int, tuple[float, float]] = {}
+
+    def start(self) -> None:
+        """Start the thread."""
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name='servo-bus', daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop after the current cycle."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    def request_release(self) -> None:
+        """Ask for torque off at the start of the next cycle."""
+        self._release.set()
+
+    def _put(self, item: JointSample | WorkerEvent) -> None:
+        try:
+            self.out.put_nowait(item)
+        except queue.Full:
+            return  # the node is not draining; dropping old telemetry is the safe choice
+        self.notify()
+
+    def _run(self) -> None:
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                if not self.connected:
+                    self._reconnect()
+                    continue
+                if self._release.is_set():
+                    self._release.clear()
+                    self.bus.release()
+                result = self.bus.cycle(self.targets())
+            except TransportError as exc:
+                self.bus.close()
+                self.connected = False
+                self.last_error = str(exc)
+                self._last.clear()
+                self._put(WorkerEvent('lost', str(exc)))
+                continue
+            self.cycles += 1
+            self._put(self._sample(result, time.monotonic()))
+            if self.period > 0:
+                next_t += self.period
+                delay = next_t - time.monotonic()
+                if delay > 0:
+                    self._stop.wait(delay)
+                else:
+                    next_t = time.monotonic()
+
+    def _reconnect(self) -> None:
+        if self._stop.wait(self.reconnect_period):
+            return
+        try:
+            self.bus.open()
+            alive = self.bus.ping()
+        except TransportError as exc:
+            self.bus.close()
+            self.last_error = str(exc)
+            return
+        self.connected = True
+        self.reconnects += 1
+        self._put(WorkerEvent('reconnected', f'{len(alive)} of {len(self.bus.ids)} servos answer'))
+
+    def _sample(self, result: CycleResult, t: float) -> JointSample:
+        for i in result.timeouts:
+            self.timeouts[i] = self.timeouts.get(i, 0) + 1
+        for i in result.errors:
+            self.errors[i] = self.errors.get(i, 0) + 1
+        names, pos, vel = [], [], []
+        for joint in self.calibration:
+            tick = result.positions.get(joint.servo_id)
+            if tick is None:
+                continue
+            q = joint.to_rad(tick)
+            prev = self._last.get(joint.servo_id)
+            v = math.nan
+            if prev is not None and t > prev[0]:
+                v = (q - prev[1]) / (t - prev[0])
+                if abs(v) > self.max_speed and t - prev[0] < 0.5:
+                    # No checksum protects an HMI reply: a jump faster than any servo
+                    # can move is a corrupted reading, not motion.
+                    self.implausible += 1
+                    self.errors[joint.servo_id] = self.errors.get(joint.servo_id, 0) + 1
+                    continue
+            self._last[joint.servo_id] = (t, q)
+            names.append(joint.name)
+            pos.append(q)
+            vel.append(v)
+        return JointSample(tuple(names), tuple(pos), tuple(vel), result)
+
+
+def limits_from_model(q_lower: NDArray[np.float64],
+                      q_upper: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+    """(6, 3) model limits to (18,) lists in :data:`JOINT_NAMES` order."""
+    return (np.asarray(q_lower, float).reshape(18).tolist(),
+            np.asarray(q_upper, float).reshape(18).tolist())
