@@ -29,7 +29,7 @@ import numpy as np
 HERE = Path(__file__).resolve()
 
 
-def _ns(stamp) -> int:  # noqa: ANN001
+def _ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
@@ -71,8 +71,8 @@ def relay_main(src: str, dst: str, out_type: str) -> int:
 
 
 def bench(seconds: float, rate: float, domain_id: int) -> int:
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState, MagneticField
