@@ -1,0 +1,667 @@
+"""Gait and leg-trajectory planner: ``cmd_vel`` -> swing-leg joint targets + body twist.
+
+Frames and units: REP-103 ``base_link`` (x forward, y left, z up), metres, radians, seconds.
+Leg arrays are ``(6, 3)`` in leg order 1..6 (1-3 right front/middle/rear, 4-6 left), joint
+columns ``[thigh, femur, tibia]``. Time ``t`` is passed in (the node's clock, sim time in
+sim); nothing here reads a clock.
+
+Gait patterns (:data:`PATTERNS`): each leg ``i`` has a phase offset ``o_i``; with the gait
+phase ``phi`` (advancing by ``dt / cycle_time``) and duty factor ``beta`` (support fraction
+``T_sp / T_c``, the text's definition; eq. (28) of the paper prints ``T_ip / T_c``), leg ``i``
+is in swing while ``frac(phi - o_i) < 1 - beta``. Minimum duty factors keep at most one leg
+of every adjacent pair (same-side neighbours and the left/right pair of a segment) in the air:
+
+=========  =====================================  ============  =====================
+gait       swing order (offsets)                  min. beta     legs in swing at once
+=========  =====================================  ============  =====================
+tripod     {1, 3, 5} at 0, {2, 4, 6} at 1/2       1/2           3 (exactly, at 1/2)
+ripple     3, 4, 2, 6, 1, 5 at k/6 (0, 1/6, ...)  2/3           2 (one per side)
+wave       3, 2, 1, 6, 5, 4 at k/6                5/6           1
+=========  =====================================  ============  =====================
+
+One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twist)``:
+
+1. The command (``vx, vy`` m/s, ``wz`` rad/s in ``base_link``) is dropped if older than
+   ``cmd_timeout``; it is limited to ``max_speed`` / ``max_yaw_rate`` and so that no foot
+   travels more than ``stride_length`` during a stance; the published twist follows it with
+   the acceleration limits.
+2. The phase advances; a leg whose swing window opens *lifts off*: its PEP is its measured
+   foot (FK of ``measured_q``; the planner's own prediction if there is no measurement),
+   its AEP is where the foot must touch down so that, carried back by the expected body
+   twist ``xi`` for one stance ``T_sp``, it passes its neutral point (the model's
+   ``p_base_foot_stand``) at mid-stance: ``AEP_xy = exp(+xi T_sp / 2) neutral_xy`` (exact
+   planar rigid motion, so turning and sideways walking work), ``AEP_z = PEP_z``.
+   The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
+   that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
+   leg stays in stance (more support is always safe) and the failure is reported.
+3. Stop: with no fresh non-zero command the twist ramps to zero and the gait continues
+   only until every foot is back within ``settle_tolerance`` of its neutral point (a leg
+   lifts only if its foot is not there yet), then all six legs stand: the swing set is
+   empty and the twist zero. A change of gait, duty factor or cycle time takes effect the
+   same way: no new lift-offs and the twist ramps to zero until no leg is in the air; then
+   the new pattern starts (phase 0).
+
+What the posture controller must do with the two messages of one tick
+---------------------------------------------------------------------
+
+``gait/swing_targets`` (sensor_msgs/JointState): the three joints of every leg in swing,
+``position`` (rad) and ``velocity`` (rad/s) sampled from the joint polynomial at the tick
+time ``header.stamp``. A leg is in stance iff none of its joints is in the latest message;
+the message is sent every tick, empty when all legs stand. For a swing leg, command the
+given positions (optionally extrapolated by ``velocity * (t_now - stamp)``). The targets are
+within the joint limits (they come from the leg IK).
+
+``gait/body_twist`` (geometry_msgs/TwistStamped, ``base_link``): ``linear.x, linear.y``
+(m/s) and ``angular.z`` (rad/s) of the body relative to the ground, sent every tick. Move
+every stance foot in ``base_link`` by ``pdot_i = -v - omega x p_i`` (feet fixed on the
+ground, the exact form), on top of the posture controller's own attitude and height
+corrections.
+
+What it can assume about feet at the transitions:
+
+* lift-off: the first target of a swing is the solution of the foot position *measured*
+  at lift-off (PEP), with zero velocity and acceleration; the stance command of that leg
+  may lag the measurement by the servo delay, so a controller that commands stance legs
+  from its own integrator can blend from its last command over the first few ticks;
+* touchdown: the last target (sent in the last tick with ``tau < 1``) is within a few
+  micrometres of the AEP with zero velocity; from the next tick the leg is in stance and
+  its foot is wherever the leg then is: take the current joint angles as the stance
+  starting point, do not snap to a nominal position. ``AEP_z`` is the lift-off height in
+  ``base_link``, so on uneven ground the foot lands where the terrain stops it or hangs
+  above a hole, and the stance legs' whole-body motion absorbs the difference;
+* there is never a tick with fewer stance legs than the pattern allows (three for the
+  tripod) and never two adjacent legs in swing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+import enum
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import GaitError
+from .trajectory import JointSpline, SwingCurve
+
+if TYPE_CHECKING:
+    from myrmex_kinematics import HexapodModel
+
+__all__ = [
+    'ADJACENT_PAIRS',
+    'GAITS',
+    'MIN_DUTY_FACTOR',
+    'PATTERNS',
+    'BodyTwist',
+    'GaitConfig',
+    'GaitMode',
+    'GaitPlanner',
+    'GaitStatus',
+    'SwingTargets',
+    'VelocityCommand',
+    'leg_windows',
+    'swing_mask',
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+GAITS = ('tripod', 'ripple', 'wave')
+
+#: Phase offset of each leg 1..6 (index 0..5), in cycles.
+PATTERNS: Mapping[str, tuple[float, ...]] = {
+    'tripod': (0.0, 0.5, 0.0, 0.5, 0.0, 0.5),
+    'ripple': (4 / 6, 2 / 6, 0.0, 1 / 6, 5 / 6, 3 / 6),
+    'wave': (2 / 6, 1 / 6, 0.0, 5 / 6, 4 / 6, 3 / 6),
+}
+
+#: Smallest duty factor with which a pattern never lifts two adjacent legs together.
+MIN_DUTY_FACTOR: Mapping[str, float] = {'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6}
+
+#: Adjacent legs (indices 0..5): same-side neighbours and the two legs of each segment.
+ADJACENT_PAIRS: tuple[tuple[int, int], ...] = (
+    (0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5))
+
+_JOINTS = ('thigh', 'femur', 'tibia')
+
+
+_PHASE_TICKS = 720_000_000  # phase quantum (cycles / tick): windows partition exactly
+
+
+def leg_windows(gait: str, duty_factor: float, phase: float) -> tuple[BoolArray, FloatArray]:
+    """Swing windows of the pattern at gait phase ``phase`` (cycles).
+
+    The phase is quantised to ``1 / 720e6`` cycle and the windows computed in integers, so
+    windows that meet (tripod at ``beta = 1/2``, ripple at ``2/3``) partition the cycle
+    exactly: no rounding ever puts two legs' windows on the same instant.
+
+    Args:
+        gait: one of :data:`GAITS`.
+        duty_factor: support fraction of the cycle, ``0 < beta < 1``.
+        phase: gait phase in cycles (any real; only its fractional part matters).
+
+    Returns:
+        ``(in_swing, tau)``: ``(6,)`` bool, and ``(6,)`` swing progress in ``[0, 1)``
+        (0 where not in swing).
+    """
+    n = _PHASE_TICKS
+    p = round((phase % 1.0) * n) % n
+    offsets = np.array([round(o * n) for o in PATTERNS[gait]], dtype=np.int64)
+    width = round((1.0 - duty_factor) * n)
+    lp = np.mod(p - offsets, n)
+    inside = lp < width
+    tau = np.where(inside, lp / max(width, 1), 0.0)
+    return np.asarray(inside), np.asarray(tau, dtype=float)
+
+
+def swing_mask(gait: str, duty_factor: float, phase: float) -> BoolArray:
+    """Which legs the pattern puts in swing at gait phase ``phase`` (cycles): ``(6,)`` bool."""
+    return leg_windows(gait, duty_factor, phase)[0]
+
+
+class GaitMode(enum.Enum):
+    """What the planner is doing."""
+
+    STANDING = 'standing'    #: all six legs in stance, zero twist
+    WALKING = 'walking'      #: the pattern runs with the commanded twist
+    STOPPING = 'stopping'    #: no command: twist to zero, re-centre the feet, then stand
+    SWITCHING = 'switching'  #: a new pattern is pending: twist to zero, land every leg
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Planner settings (the ``gait_planner`` parameters; see ``gait_params.py``).
+
+    Attributes:
+        gait: pattern, one of :data:`GAITS`.
+        duty_factors: support fraction per gait name.
+        cycle_time: T_c, s.
+        stride_length: longest foot travel during one stance, m (<= 0.1, the paper's).
+        step_height: lift above the PEP-AEP chord at mid-swing, m.
+        max_speed: limit of ``|(vx, vy)|``, m/s.
+        max_yaw_rate: limit of ``|wz|``, rad/s.
+        max_accel: linear acceleration limit of the published twist, m/s^2.
+        max_yaw_accel: yaw acceleration limit of the published twist, rad/s^2.
+        cmd_timeout: a command older than this is ignored (stop), s.
+        settle_tolerance: a foot this close to its neutral point (horizontally) needs no
+            re-centring step when stopping, m.
+        knots: samples of the swing curve solved by the IK (the paper's n_s).
+        deadband_speed: commands below this speed count as zero, m/s.
+        deadband_yaw: yaw rates below this count as zero, rad/s.
+        max_step_dt: longest time step integrated at once (a stalled clock), s.
+    """
+
+    gait: str = 'tripod'
+    duty_factors: Mapping[str, float] = field(default_factory=lambda: {
+        'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6})
+    cycle_time: float = 1.5
+    stride_length: float = 0.1
+    step_height: float = 0.03
+    max_speed: float = 0.06
+    max_yaw_rate: float = 0.3
+    max_accel: float = 0.3
+    max_yaw_accel: float = 1.5
+    cmd_timeout: float = 0.5
+    settle_tolerance: float = 0.006
+    knots: int = 9
+    deadband_speed: float = 1e-3
+    deadband_yaw: float = 1e-3
+    max_step_dt: float = 0.1
+
+    def __post_init__(self) -> None:
+        errors = []
+        if self.gait not in GAITS:
+            errors.append(f'gait: {self.gait!r} is not one of {", ".join(GAITS)}')
+        for name in GAITS:
+            beta = self.duty_factors.get(name)
+            if beta is None or not MIN_DUTY_FACTOR[name] - 1e-9 <= beta < 1.0:
+                errors.append(f'{name}_duty_factor: {beta!r} must be in '
+                              f'[{MIN_DUTY_FACTOR[name]:.4g}, 1)')
+        positive = ('cycle_time', 'stride_length', 'max_accel', 'max_yaw_accel',
+                    'cmd_timeout', 'settle_tolerance', 'max_step_dt')
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                errors.append(f'{name}: must be positive and finite, got {value!r}')
+        for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
+                     'deadband_yaw'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                errors.append(f'{name}: must be non-negative and finite, got {value!r}')
+        if self.knots < 3:
+            errors.append(f'knots: at least 3, got {self.knots}')
+        if errors:
+            raise GaitError('invalid gait configuration: ' + '; '.join(errors))
+
+    @property
+    def duty_factor(self) -> float:
+        """Duty factor of the selected gait."""
+        return float(self.duty_factors[self.gait])
+
+    def pattern_key(self) -> tuple[str, float, float]:
+        """The settings that define the phase pattern (changed only between swings)."""
+        return (self.gait, self.duty_factor, self.cycle_time)
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """A ``cmd_vel`` sample.
+
+    Attributes:
+        stamp: time it was received, s (same clock as ``t`` of :meth:`GaitPlanner.step`).
+        vx, vy: body velocity in base_link, m/s.
+        wz: yaw rate, rad/s.
+    """
+
+    stamp: float
+    vx: float
+    vy: float
+    wz: float
+
+    def __post_init__(self) -> None:
+        values = (self.stamp, self.vx, self.vy, self.wz)
+        if not all(math.isfinite(v) for v in values):
+            msg = (f'cmd_vel: non-finite command (vx {self.vx!r}, vy {self.vy!r}, '
+                   f'wz {self.wz!r})')
+            raise GaitError(msg)
+
+
+@dataclass(frozen=True)
+class SwingTargets:
+    """Joint targets of the legs in swing at one tick.
+
+    Attributes:
+        mask: ``(6,)`` bool, legs in swing.
+        position: ``(6, 3)`` rad, targets (meaningful where ``mask``).
+        velocity: ``(6, 3)`` rad/s, target velocities (meaningful where ``mask``).
+    """
+
+    mask: BoolArray
+    position: FloatArray
+    velocity: FloatArray
+
+    def joint_names(self) -> list[str]:
+        """Names of the swing legs' joints, in leg order."""
+        return [f'leg{i + 1}_{j}' for i in range(6) if self.mask[i] for j in _JOINTS]
+
+    def positions(self) -> list[float]:
+        """Targets of :meth:`joint_names`, rad."""
+        return [float(x) for x in self.position[self.mask].reshape(-1)]
+
+    def velocities(self) -> list[float]:
+        """Target velocities of :meth:`joint_names`, rad/s."""
+        return [float(x) for x in self.velocity[self.mask].reshape(-1)]
+
+
+@dataclass(frozen=True)
+class BodyTwist:
+    """Body motion the stance legs must produce, in base_link.
+
+    Attributes:
+        linear: ``(3,)`` m/s (z is always 0).
+        angular: ``(3,)`` rad/s (x, y are always 0).
+    """
+
+    linear: FloatArray
+    angular: FloatArray
+
+
+@dataclass(frozen=True)
+class GaitStatus:
+    """What the last step did, for logs and diagnostics.
+
+    Attributes:
+        mode: current :class:`GaitMode`.
+        phase: gait phase, cycles in ``[0, 1)``.
+        swing: ``(6,)`` legs in swing.
+        lifted: legs that lifted off in this step.
+        landed: legs that touched down in this step.
+        limited: the command was limited (speed, yaw rate or stride).
+        stale_command: no fresh command.
+        messages: human-readable problems of this step (shortened or skipped swings).
+    """
+
+    mode: GaitMode = GaitMode.STANDING
+    phase: float = 0.0
+    swing: BoolArray = field(default_factory=lambda: np.zeros(6, dtype=bool))
+    lifted: tuple[int, ...] = ()
+    landed: tuple[int, ...] = ()
+    limited: bool = False
+    stale_command: bool = True
+    messages: tuple[str, ...] = ()
+
+
+@dataclass
+class _Swing:
+    spline: JointSpline
+    curve: SwingCurve
+
+
+def _planar_flow(p_xy: FloatArray, v: FloatArray, wz: float, time: float) -> FloatArray:
+    """Points ``(..., 2)`` moved by the planar rigid motion of twist ``(v, wz)`` for ``time``.
+
+    This is ``exp(time * xi)`` acting on points fixed in the moving frame, expressed in the
+    frame at time zero: with ``time = -T`` it gives where a ground-fixed point seen at
+    ``p_xy`` is seen after the body moved for ``T``.
+    """
+    theta = wz * time
+    c, s = math.cos(theta), math.sin(theta)
+    if abs(theta) > 1e-9:
+        # translation of exp(xi t): V(theta) v t with V the SE(2) left Jacobian
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta
+    else:
+        a, b = 1.0 - theta * theta / 6.0, 0.5 * theta
+    tx = (a * v[0] - b * v[1]) * time
+    ty = (b * v[0] + a * v[1]) * time
+    R = np.array([[c, -s], [s, c]])
+    return np.asarray(p_xy @ R.T + np.array([tx, ty]))
+
+
+class GaitPlanner:
+    """The gait and leg-trajectory planner; one :meth:`step` per control tick."""
+
+    def __init__(self, model: HexapodModel, config: GaitConfig | None = None) -> None:
+        """Create a planner standing on the model's nominal stance.
+
+        Args:
+            model: the robot (``myrmex_kinematics.load_model()``).
+            config: settings (defaults if ``None``).
+        """
+        self.model = model
+        self.config = config or GaitConfig()
+        self._active = self.config
+        self.neutral: FloatArray = np.array(model.p_base_foot_stand, dtype=float)
+        self.mode = GaitMode.STANDING
+        self.phase = 0.0
+        self._t_prev: float | None = None
+        self._swings: list[_Swing | None] = [None] * 6
+        self._window_used = np.zeros(6, dtype=bool)
+        self._recentred = np.zeros(6, dtype=int)
+        self._p_pred = self.neutral.copy()
+        self._twist = np.zeros(3)  # vx, vy, wz actually published
+        self.status = GaitStatus()
+
+    # -- configuration
+
+    def configure(self, config: GaitConfig) -> None:
+        """Use new settings; a new gait, duty factor or cycle time waits until no leg swings.
+
+        Everything else (limits, step height, timeouts) applies from the next step.
+        """
+        self.config = config
+        if self.mode is GaitMode.STANDING or config.pattern_key() == self._active.pattern_key():
+            self._active = config
+        else:
+            old = self._active
+            self._active = replace(config, gait=old.gait, duty_factors=old.duty_factors,
+                                   cycle_time=old.cycle_time)
+
+    @property
+    def active_config(self) -> GaitConfig:
+        """The settings the running pattern uses (differs from ``config`` while switching)."""
+        return self._active
+
+    @property
+    def in_swing(self) -> BoolArray:
+        """``(6,)`` legs currently in swing."""
+        return np.array([s is not None for s in self._swings])
+
+    @property
+    def predicted_feet(self) -> FloatArray:
+        """``(6, 3)`` m, the planner's estimate of the stance feet in base_link."""
+        return self._p_pred.copy()
+
+    # -- the step
+
+    def limit_command(self, vx: float, vy: float, wz: float) -> tuple[FloatArray, bool]:
+        """The command ``(vx, vy, wz)`` within the speed, yaw-rate and stride limits.
+
+        Returns ``(array([vx, vy, wz]), limited)``.
+        """
+        cfg = self._active
+        cmd = np.array([vx, vy, wz], dtype=float)
+        limited = False
+        speed = math.hypot(cmd[0], cmd[1])
+        if speed > cfg.max_speed:
+            cmd[:2] *= cfg.max_speed / speed
+            limited = True
+        if abs(cmd[2]) > cfg.max_yaw_rate:
+            cmd[2] = math.copysign(cfg.max_yaw_rate, cmd[2])
+            limited = True
+        t_sp = cfg.duty_factor * cfg.cycle_time
+        start = self.neutral[:, :2]
+        end = _planar_flow(start, -cmd[:2], -cmd[2], t_sp)  # rough travel about neutral
+        travel = float(np.max(np.linalg.norm(end - start, axis=1)))
+        if travel > cfg.stride_length:
+            cmd *= cfg.stride_length / travel
+            limited = True
+        return cmd, limited
+
+    def step(self, t: float, cmd: VelocityCommand | None,
+             measured_q: ArrayLike | None) -> tuple[SwingTargets, BodyTwist]:
+        """Advance to time ``t`` and return this tick's swing targets and body twist.
+
+        Args:
+            t: tick time, s (monotonic; a step back in time restarts from standing).
+            cmd: the latest ``cmd_vel`` (with its receive time) or ``None``.
+            measured_q: ``(6, 3)`` rad measured joint angles, or ``None`` if unknown;
+                legs with a non-finite entry count as unknown.
+
+        Raises:
+            GaitError: ``measured_q`` has the wrong shape.
+        """
+        cfg_new = self.config
+        q_meas = None
+        if measured_q is not None:
+            q_meas = np.asarray(measured_q, dtype=float)
+            if q_meas.shape != (6, 3):
+                msg = f'measured_q: expected shape (6, 3), got {q_meas.shape}'
+                raise GaitError(msg)
+        if self._t_prev is None or t < self._t_prev:
+            if self._t_prev is not None:
+                self._reset()
+            dt = 0.0
+        else:
+            dt = min(t - self._t_prev, self._active.max_step_dt)
+        self._t_prev = t
+
+        # 1. the command
+        stale = cmd is None or t - cmd.stamp > self._active.cmd_timeout or t < cmd.stamp - 1.0
+        target = np.zeros(3)
+        limited = False
+        if not stale:
+            assert cmd is not None
+            target, limited = self.limit_command(cmd.vx, cmd.vy, cmd.wz)
+        moving = (math.hypot(target[0], target[1]) > self._active.deadband_speed
+                  or abs(target[2]) > self._active.deadband_yaw)
+        pending = cfg_new.pattern_key() != self._active.pattern_key()
+
+        # 2. mode transitions
+        if self.mode is GaitMode.STANDING:
+            if pending:
+                self._active = cfg_new
+                pending = False
+            if moving:
+                self.mode = GaitMode.WALKING
+                self.phase = 0.0
+                self._window_used[:] = False
+                self._recentred[:] = 0
+        elif pending:
+            self.mode = GaitMode.SWITCHING
+        elif moving:
+            self.mode = GaitMode.WALKING
+            self._recentred[:] = 0
+        else:
+            self.mode = GaitMode.STOPPING
+        expected = target if self.mode is GaitMode.WALKING else np.zeros(3)
+
+        # 3. the published twist follows the expected one within the acceleration limits
+        cfg = self._active
+        if dt > 0.0:
+            dv = expected[:2] - self._twist[:2]
+            n = float(np.linalg.norm(dv))
+            if n > cfg.max_accel * dt:
+                dv *= cfg.max_accel * dt / n
+            self._twist[:2] += dv
+            dw = float(np.clip(expected[2] - self._twist[2], -cfg.max_yaw_accel * dt,
+                               cfg.max_yaw_accel * dt))
+            self._twist[2] += dw
+        if self.mode is GaitMode.STANDING:
+            self._twist[:] = 0.0
+
+        # stance feet move with the (previous tick's) twist; swing feet are on their curves
+        if dt > 0.0:
+            self._p_pred[:, :2] = _planar_flow(self._p_pred[:, :2], -self._twist[:2],
+                                               -self._twist[2], dt)
+
+        # 4. phase and swing windows
+        messages: list[str] = []
+        lifted: list[int] = []
+        landed: list[int] = []
+        position = np.zeros((6, 3))
+        velocity = np.zeros((6, 3))
+        if self.mode is not GaitMode.STANDING:
+            self.phase = (self.phase + dt / cfg.cycle_time) % 1.0
+            window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
+            t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
+            p_meas = self._measured_feet(q_meas)
+            for i in range(6):
+                if not window[i]:
+                    self._window_used[i] = False
+                    if self._swings[i] is not None:
+                        swing = self._swings[i]
+                        assert swing is not None
+                        self._p_pred[i] = swing.curve.aep
+                        self._swings[i] = None
+                        landed.append(i)
+                    continue
+                tau = float(taus[i])
+                if self._swings[i] is None and not self._window_used[i]:
+                    self._window_used[i] = True
+                    if self._may_lift(i):
+                        pep = p_meas[i] if p_meas is not None and np.all(
+                            np.isfinite(p_meas[i])) else self._p_pred[i]
+                        if self.mode is GaitMode.STOPPING:
+                            self._recentred[i] += 1
+                        swing, note = self._plan(i, pep, expected)
+                        if note:
+                            messages.append(note)
+                        if swing is not None:
+                            self._swings[i] = swing
+                            lifted.append(i)
+                swing = self._swings[i]
+                if swing is not None:
+                    q, qd, _ = swing.spline.evaluate(tau)
+                    position[i] = q
+                    velocity[i] = qd / t_sw
+                    self._p_pred[i] = swing.curve.evaluate(tau)[0]
+
+            if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
+                    and not self.in_swing.any()):
+                if self.mode is GaitMode.SWITCHING:
+                    self._active = self.config
+                    self.phase = 0.0
+                    self._window_used[:] = False
+                    self.mode = GaitMode.WALKING if moving else GaitMode.STOPPING
+                if self.mode is GaitMode.STOPPING and self._settled().all() and np.allclose(
+                        self._twist, 0.0, atol=1e-9):
+                    self.mode = GaitMode.STANDING
+                    self._twist[:] = 0.0
+
+        mask = self.in_swing
+        self.status = GaitStatus(mode=self.mode, phase=self.phase, swing=mask,
+                                 lifted=tuple(lifted), landed=tuple(landed), limited=limited,
+                                 stale_command=stale, messages=tuple(messages))
+        twist = BodyTwist(linear=np.array([self._twist[0], self._twist[1], 0.0]),
+                          angular=np.array([0.0, 0.0, self._twist[2]]))
+        return SwingTargets(mask, position, velocity), twist
+
+    # -- helpers
+
+    def _reset(self) -> None:
+        self.mode = GaitMode.STANDING
+        self.phase = 0.0
+        self._swings = [None] * 6
+        self._window_used[:] = False
+        self._twist[:] = 0.0
+        self._active = self.config
+
+    def _settled(self) -> BoolArray:
+        # A foot that could not be re-centred in two tries (IK) is left where it is.
+        d = np.linalg.norm(self._p_pred[:, :2] - self.neutral[:, :2], axis=1)
+        return np.asarray((d <= self._active.settle_tolerance) | (self._recentred >= 2))
+
+    def _may_lift(self, leg: int) -> bool:
+        if self.mode is GaitMode.WALKING:
+            return True
+        if self.mode is GaitMode.STOPPING:
+            return not bool(self._settled()[leg])
+        return False
+
+    def _measured_feet(self, q_meas: FloatArray | None) -> FloatArray | None:
+        if q_meas is None:
+            return None
+        from myrmex_kinematics import fk
+
+        q = np.where(np.isfinite(q_meas), q_meas, self.model.q_stand)
+        p = np.asarray(fk(self.model, q))
+        p[~np.all(np.isfinite(q_meas), axis=1)] = np.nan
+        return p
+
+    def aep(self, leg: int, expected: ArrayLike, z: float) -> FloatArray:
+        """Touchdown point ``(3,)`` m of ``leg`` for an expected twist ``(vx, vy, wz)``."""
+        cfg = self._active
+        e = np.asarray(expected, dtype=float)
+        t_sp = cfg.duty_factor * cfg.cycle_time
+        xy = _planar_flow(self.neutral[leg, :2][None, :], e[:2], float(e[2]), 0.5 * t_sp)[0]
+        return np.array([xy[0], xy[1], z])
+
+    def _plan(self, leg: int, pep: FloatArray,
+              expected: FloatArray) -> tuple[_Swing | None, str]:
+        """Plan the swing of ``leg`` from ``pep``; shortened or lowered if unsolvable."""
+        cfg = self._active
+        aep = self.aep(leg, expected, float(pep[2]))
+        attempts = [(f, 1.0) for f in (1.0, 0.5, 0.25, 0.0)] + [(0.0, 0.5), (0.0, 0.25)]
+        for fraction, lift in attempts:
+            target = pep + fraction * (aep - pep)
+            swing = self._solve(leg, SwingCurve(pep.copy(), target, cfg.step_height * lift))
+            if swing is not None:
+                note = '' if fraction == 1.0 and lift == 1.0 else (
+                    f'leg{leg + 1}: swing shortened to {fraction:.0%} of the step and '
+                    f'{lift:.0%} of the step height (IK)')
+                return swing, note
+        return None, f'leg{leg + 1}: no reachable swing from PEP {np.round(pep, 4).tolist()}; ' \
+                     'the leg stays in stance'
+
+    def _solve(self, leg: int, curve: SwingCurve) -> _Swing | None:
+        from myrmex_kinematics import ik, jacobian
+
+        n = self._active.knots
+        tau = np.linspace(0.0, 1.0, n)
+        p, dp, ddp = curve.evaluate(tau)
+        targets = np.broadcast_to(self.model.p_base_foot_stand, (n, 6, 3)).copy()
+        targets[:, leg] = p
+        result = ik(self.model, targets)
+        if not bool(np.all(result.success[:, leg])):
+            return None
+        q_all = np.asarray(result.q)
+        J_all = np.asarray(jacobian(self.model, q_all))
+        q = q_all[:, leg]
+        J = J_all[:, leg]
+        if np.min(np.abs(np.linalg.det(J))) < 1e-9:
+            return None
+        qd = np.linalg.solve(J, dp[..., None])[..., 0]
+        # Jdot qd as the directional derivative of J along qd (central difference).
+        eps = 1e-6
+        q_plus = q_all.copy()
+        q_minus = q_all.copy()
+        q_plus[:, leg] += eps * qd
+        q_minus[:, leg] -= eps * qd
+        Jd = (np.asarray(jacobian(self.model, q_plus))[:, leg]
+              - np.asarray(jacobian(self.model, q_minus))[:, leg]) / (2.0 * eps)
+        qdd = np.linalg.solve(J, (ddp - np.einsum('nij,nj->ni', Jd, qd))[..., None])[..., 0]
+        return _Swing(spline=JointSpline(tau, q, qd, qdd), curve=curve)
