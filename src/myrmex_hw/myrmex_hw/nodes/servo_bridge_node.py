@@ -381,5 +381,5 @@ def main(args: list[str] | None = None) -> int:
             node._stop_worker()
             node._close_bus()
             node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]
     return code

@@ -1,0 +1,197 @@
+"""imu_driver: reads the IMU board's frame stream, publishes ``imu/data_raw`` and ``imu/mag``.
+
+A reader thread owns the port: it parses frames (corrupt ones are dropped and counted),
+queues the samples and wakes the executor through a guard condition. A lost port is
+reopened every ``reconnect_period`` s. Values are calibrated to SI in ``imu_link``.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, MagneticField
+
+from myrmex_hw.errors import HwError, TransportError
+from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
+from myrmex_hw.imu_protocol import FrameReader, ImuSample
+from myrmex_hw.transport import SerialTransport
+from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+
+__all__ = ['PARAMS', 'ImuDriverNode', 'main']
+
+PARAMS = ParamTable([
+    ParamSpec('port', '/dev/ttyUSB1', 'serial device or pty of the IMU board', read_only=True),
+    ParamSpec('baudrate', 115200, 'line rate (bit/s)', range=(1200, 4_000_000),
+              read_only=True),
+    ParamSpec('calibration_file', '', 'IMU calibration YAML; empty = the package default',
+              read_only=True),
+    ParamSpec('frame_id', 'imu_link', 'frame of imu/data_raw and imu/mag', read_only=True),
+    ParamSpec('reconnect_period', 0.5, 'seconds between attempts to reopen a lost port',
+              range=(0.05, 30.0), read_only=True),
+    ParamSpec('diagnostics_period', 1.0, 'seconds between /diagnostics messages',
+              range=(0.1, 60.0), read_only=True),
+])
+
+
+class _Reader(threading.Thread):
+    def __init__(self, transport: SerialTransport, reconnect_period: float,
+                 notify: Any) -> None:
+        super().__init__(name='imu-reader', daemon=True)
+        self.transport = transport
+        self.reconnect_period = reconnect_period
+        self.notify = notify
+        self.parser = FrameReader()
+        self.out: queue.Queue[ImuSample | str] = queue.Queue(maxsize=1000)
+        self.stop_event = threading.Event()
+        self.reconnects = 0
+        self.losses = 0
+
+    def _put(self, item: ImuSample | str) -> None:
+        try:
+            self.out.put_nowait(item)
+        except queue.Full:
+            return  # nobody drains: stale samples are worthless
+        self.notify()
+
+    def run(self) -> None:
+        connected = self.transport.is_open
+        while not self.stop_event.is_set():
+            if not connected:
+                if self.stop_event.wait(self.reconnect_period):
+                    return
+                try:
+                    self.transport.open()
+                except TransportError:
+                    continue
+                connected = True
+                self.reconnects += 1
+                self.parser.reset()
+                self._put('reconnected')
+            try:
+                data = self.transport.read_available(0.1)
+            except TransportError as exc:
+                connected = False
+                self.losses += 1
+                self._put(f'lost: {exc}')
+                continue
+            for sample in self.parser.feed(data):
+                self._put(sample)
+
+
+class ImuDriverNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('imu_driver', **kwargs)
+        self.params = PARAMS.declare(self)
+        self.calibration: ImuCalibration = load_imu_calibration(
+            self.params['calibration_file'] or None)
+        self.imu_pub = self.create_publisher(Imu, 'imu/data_raw', 10)
+        self.mag_pub = self.create_publisher(MagneticField, 'imu/mag', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.guard = self.create_guard_condition(self._drain)
+        self.transport = SerialTransport(self.params['port'], self.params['baudrate'])
+        try:
+            self.transport.open()
+        except TransportError as exc:
+            self.get_logger().warning(f'{exc}; retrying every '
+                                      f'{self.params["reconnect_period"]} s')
+        self.reader = _Reader(self.transport, self.params['reconnect_period'],
+                              self.guard.trigger)
+        self.published = 0
+        self.lost = not self.transport.is_open
+        self.create_timer(self.params['diagnostics_period'], self._diagnostics)
+        self.reader.start()
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                item = self.reader.out.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(item, str):
+                self.lost = item.startswith('lost')
+                if self.lost:
+                    self.get_logger().error(f'IMU port {item}; reconnecting',
+                                            throttle_duration_sec=2.0)
+                else:
+                    self.get_logger().info('IMU port reconnected')
+                continue
+            self._publish(item)
+
+    def _publish(self, sample: ImuSample) -> None:
+        reading = self.calibration.convert(sample)
+        stamp = self.get_clock().now().to_msg()
+        cal = self.calibration
+        msg = Imu()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.params['frame_id']
+        msg.orientation_covariance[0] = -1.0
+        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
+            float(v) for v in reading.gyro)
+        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
+            float(v) for v in reading.accel)
+        for k in range(3):
+            msg.angular_velocity_covariance[4 * k] = float(cal.gyro_variance[k])
+            msg.linear_acceleration_covariance[4 * k] = float(cal.accel_variance[k])
+        self.imu_pub.publish(msg)
+        self.published += 1
+        if reading.mag is not None:
+            mag = MagneticField()
+            mag.header = msg.header
+            mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (
+                float(v) for v in reading.mag)
+            for k in range(3):
+                mag.magnetic_field_covariance[4 * k] = float(cal.mag_variance[k])
+            self.mag_pub.publish(mag)
+
+    def _diagnostics(self) -> None:
+        p = self.reader.parser
+        status = DiagnosticStatus(name='imu_driver: IMU board',
+                                  hardware_id=str(self.params['port']))
+        values = {'samples_published': self.published, 'crc_errors': p.crc_errors,
+                  'bytes_skipped': p.bytes_skipped, 'sequence_gaps': p.seq_gaps,
+                  'port_losses': self.reader.losses, 'reconnects': self.reader.reconnects}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        if self.lost:
+            status.level, status.message = DiagnosticStatus.ERROR, 'port lost, reconnecting'
+        elif p.crc_errors or p.seq_gaps:
+            status.level, status.message = DiagnosticStatus.WARN, 'corrupt or missing frames'
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'ok'
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Stop the reader thread and close the port, then destroy the node."""
+        self.reader.stop_event.set()
+        self.reader.join(timeout=1.0)
+        self.transport.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point."""
+    rclpy.init(args=args)
+    node: ImuDriverNode | None = None
+    code = 0
+    try:
+        node = ImuDriverNode()
+        rclpy.spin(node)
+    except (ParameterConfigError, HwError) as exc:
+        rclpy.logging.get_logger('imu_driver').fatal(f'cannot start: {exc}')
+        code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]
+    return code
