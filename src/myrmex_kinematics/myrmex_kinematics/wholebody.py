@@ -120,7 +120,8 @@ def stance_joint_rates_reference(
 
 def paper_joint_rates(
         model: HexapodModel, q: ArrayLike, stance_mask: ArrayLike, v_world: ArrayLike,
-        paper_angles: ArrayLike, paper_angle_rates: ArrayLike) -> FloatArray:
+        paper_angles: ArrayLike, paper_angle_rates: ArrayLike, *,
+        omega_as_printed: bool = False) -> FloatArray:
     """Eq. (58) as printed: q_a' = -J_b^-1 J_x1 J_x2 q_b' for the stance legs, (6, 3) rad/s.
 
     Args:
@@ -130,6 +131,9 @@ def paper_joint_rates(
         v_world: (3,) m/s, body velocity (x_b', y_b', z_b') in the world, REP-103 axes.
         paper_angles: the paper's (alpha, beta, phi) of the body, rad.
         paper_angle_rates: (alpha', beta', phi'), rad/s.
+        omega_as_printed: use Omega_leg of eq. (17) as printed. (17) is [lambda]x, so
+            Omega_leg omega = lambda x omega, the opposite of the omega x lambda of eq. (15);
+            by default the sign of (15) is used (erratum of (16)-(17)).
 
     Internally the paper's quantities are used in REP-103 axes (a fixed rotation of the
     paper's axes, which leaves (58) unchanged): omega_b = (56) q_b2', lambda_i = R_b P_bi.
@@ -143,7 +147,8 @@ def paper_joint_rates(
     omega = omega_from_paper_euler_rates(angles, _vec(paper_angle_rates, 'paper_angle_rates'))
     r_b = rotation_from_paper_angles(float(angles[0]), float(angles[1]), float(angles[2]))
     lam = np.asarray(model.p_base_hip) @ r_b.T
-    v_p = v + np.einsum('lij,j->li', skew(lam), omega)  # eq. (16): q_b1' + Omega_i omega_b
+    omega_term = np.einsum('lij,j->li', skew(lam), omega)  # Omega_leg omega = lambda x omega
+    v_p = v + (omega_term if omega_as_printed else -omega_term)  # eq. (15)/(16)
     jac = jacobian_reference(model, qa)
     qdot = np.linalg.solve(jac, -v_p[..., None])[..., 0]  # eqs. (20)-(22)
     return np.where(mask[:, None], qdot, 0.0)
