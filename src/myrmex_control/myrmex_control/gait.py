@@ -434,9 +434,11 @@ class GaitPlanner:
             limited = True
         t_sp = cfg.duty_factor * cfg.cycle_time
         start = self.neutral[:, :2]
-        end = _planar_flow(start, -cmd[:2], -cmd[2], t_sp)  # rough travel about neutral
-        travel = float(np.max(np.linalg.norm(end - start, axis=1)))
-        if travel > cfg.stride_length:
+        for _ in range(8):  # travel is sub-linear in the yaw rate: rescale until within
+            end = _planar_flow(start, -cmd[:2], -cmd[2], t_sp)
+            travel = float(np.max(np.linalg.norm(end - start, axis=1)))
+            if travel <= cfg.stride_length * (1.0 + 1e-9):
+                break
             cmd *= cfg.stride_length / travel
             limited = True
         return cmd, limited

@@ -1,0 +1,270 @@
+"""Gait phase tables and the planner on a kinematic plant (no ROS)."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+from myrmex_control.errors import GaitError
+from myrmex_control.gait import (
+    ADJACENT_PAIRS,
+    GAITS,
+    MIN_DUTY_FACTOR,
+    GaitConfig,
+    GaitMode,
+    GaitPlanner,
+    VelocityCommand,
+    leg_windows,
+    swing_mask,
+)
+from myrmex_kinematics import fk, ik, load_model
+
+MODEL = load_model()
+GRID = np.arange(7200) / 7200  # phases, includes every k/6 and k/2 boundary exactly
+
+
+def _no_adjacent(mask):
+    return not any(mask[a] and mask[b] for a, b in ADJACENT_PAIRS)
+
+
+# --- phase tables ---------------------------------------------------------------------------
+
+def test_tripod_at_half_duty_has_exactly_three_legs_in_stance_always():
+    for phase in GRID:
+        mask = swing_mask('tripod', 0.5, phase)
+        assert mask.sum() == 3, phase
+        assert set(np.flatnonzero(mask)) in ({0, 2, 4}, {1, 3, 5})
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(GAITS), st.floats(0.0, 1.0), st.floats(-10.0, 10.0))
+def test_no_pattern_ever_swings_two_adjacent_legs(gait, extra, phase):
+    beta = MIN_DUTY_FACTOR[gait] + extra * (0.95 - MIN_DUTY_FACTOR[gait])
+    mask = swing_mask(gait, beta, phase)
+    assert _no_adjacent(mask)
+    assert (~mask).sum() >= 3
+
+
+@pytest.mark.parametrize('gait', GAITS)
+@pytest.mark.parametrize('extra', [0.0, 0.5, 1.0])
+def test_duty_factor_is_each_legs_support_fraction(gait, extra):
+    beta = MIN_DUTY_FACTOR[gait] + extra * (0.95 - MIN_DUTY_FACTOR[gait])
+    masks = np.array([swing_mask(gait, beta, p) for p in GRID])
+    support = 1.0 - masks.mean(axis=0)
+    np.testing.assert_allclose(support, beta, atol=2.0 / len(GRID))
+    for mask in masks:
+        assert _no_adjacent(mask)
+
+
+def test_ripple_and_wave_swing_counts():
+    for phase in GRID:
+        ripple = swing_mask('ripple', 2 / 3, phase)
+        assert ripple[:3].sum() == 1 and ripple[3:].sum() == 1
+        assert swing_mask('wave', 5 / 6, phase).sum() == 1
+
+
+def test_swing_progress_runs_zero_to_one_inside_each_window():
+    _, tau_start = leg_windows('tripod', 0.5, 0.0)
+    assert tau_start[0] == 0.0
+    _, tau_mid = leg_windows('tripod', 0.5, 0.25)
+    assert tau_mid[0] == pytest.approx(0.5)
+    inside, tau = leg_windows('wave', 5 / 6, 1 / 6 + 1 / 12)
+    assert inside[1] and tau[1] == pytest.approx(0.5)
+
+
+def test_configuration_errors_name_the_parameter():
+    with pytest.raises(GaitError, match=r'wave_duty_factor: 0.7 must be in \[0.8333, 1\)'):
+        GaitConfig(duty_factors={'tripod': 0.5, 'ripple': 0.7, 'wave': 0.7})
+    with pytest.raises(GaitError, match=r"gait: 'canter' is not one of tripod, ripple, wave"):
+        GaitConfig(gait='canter')
+    with pytest.raises(GaitError, match=r'cycle_time: must be positive'):
+        GaitConfig(cycle_time=0.0)
+
+
+def test_non_finite_command_is_refused():
+    with pytest.raises(GaitError, match=r'cmd_vel: non-finite command'):
+        VelocityCommand(0.0, math.nan, 0.0, 0.0)
+    with pytest.raises(GaitError, match=r'cmd_vel: non-finite command'):
+        VelocityCommand(0.0, 0.0, 0.0, math.inf)
+
+
+# --- the planner on a kinematic plant ------------------------------------------------------
+
+class Plant:
+    """Feet follow the swing targets exactly; stance feet stay on the ground.
+
+    Also integrates the body pose in the world from the twist, and records every tick.
+    """
+
+    def __init__(self, planner: GaitPlanner) -> None:
+        self.planner = planner
+        self.feet = MODEL.p_base_foot_stand.copy()
+        self.x = self.y = self.yaw = 0.0
+        self.log: list[dict] = []
+
+    def run(self, t0: float, duration: float, cmd=None, dt: float = 0.01,
+            stamp_with_tick: bool = True):
+        n = round(duration / dt)
+        for k in range(n):
+            t = t0 + k * dt
+            c = None
+            if cmd is not None:
+                c = VelocityCommand(t if stamp_with_tick else t0, *cmd)
+            q = ik(MODEL, self.feet).q
+            swing, twist = self.planner.step(t, c, q)
+            v, w = twist.linear, twist.angular
+            for i in range(6):
+                if swing.mask[i]:
+                    qi = np.where(np.arange(6)[:, None] == i, swing.position, MODEL.q_stand)
+                    self.feet[i] = fk(MODEL, qi)[i]
+                else:
+                    self.feet[i] = self.feet[i] - (v + np.cross(w, self.feet[i])) * dt
+            c_, s_ = math.cos(self.yaw), math.sin(self.yaw)
+            self.x += (c_ * v[0] - s_ * v[1]) * dt
+            self.y += (s_ * v[0] + c_ * v[1]) * dt
+            self.yaw += w[2] * dt
+            self.log.append({'t': t, 'mask': swing.mask.copy(), 'mode': self.planner.mode,
+                             'twist': np.r_[v[:2], w[2]], 'feet': self.feet.copy(),
+                             'vel': swing.velocity.copy(), 'pos': swing.position.copy(),
+                             'messages': self.planner.status.messages})
+        return t0 + n * dt
+
+
+def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed():
+    plant = Plant(GaitPlanner(MODEL))
+    plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
+    for rec in plant.log:
+        assert rec['mask'].sum() == 3
+        assert not rec['messages']
+    assert plant.x == pytest.approx(0.06 * 9.0, abs=0.02)  # minus the 0.2 s ramp
+    assert abs(plant.y) < 1e-9 and abs(plant.yaw) < 1e-9
+    # the feet stay within half a stride (+ the start-up step) of their neutral points
+    feet = np.array([r['feet'] for r in plant.log[300:]])
+    offset = np.abs(feet[..., 0] - MODEL.p_base_foot_stand[:, 0])
+    stride = 0.06 * 0.5 * 1.5
+    assert offset.max() < 0.5 * stride + 2e-3
+
+
+@pytest.mark.parametrize('gait', ['ripple', 'wave'])
+def test_ripple_and_wave_walks_never_lift_adjacent_legs(gait):
+    plant = Plant(GaitPlanner(MODEL, GaitConfig(gait=gait)))
+    end = plant.run(0.0, 6.0, (0.05, 0.01, 0.0))
+    plant.run(end, 4.0, None)
+    for rec in plant.log:
+        assert _no_adjacent(rec['mask'])
+    assert plant.log[-1]['mode'] is GaitMode.STANDING
+    assert plant.x > 0.2
+
+
+def test_stale_cmd_vel_brings_a_six_leg_stance_with_feet_re_centred():
+    cfg = GaitConfig(cmd_timeout=0.3)
+    plant = Plant(GaitPlanner(MODEL, cfg))
+    # one command at t=0, never repeated: it is honoured for cmd_timeout, then dropped
+    plant.run(0.0, 6.0, (0.06, 0.0, 0.0), stamp_with_tick=False)
+    modes = [r['mode'] for r in plant.log]
+    t_stop = next(r['t'] for r in plant.log if r['mode'] is GaitMode.STOPPING)
+    assert t_stop == pytest.approx(0.31, abs=0.011)
+    standing = [r for r in plant.log if r['mode'] is GaitMode.STANDING]
+    assert standing, modes[-1]
+    assert standing[0]['t'] - t_stop <= 2.0 * cfg.cycle_time
+    for rec in standing:
+        assert not rec['mask'].any()
+        np.testing.assert_array_equal(rec['twist'], 0.0)
+    np.testing.assert_allclose(plant.feet[:, :2], MODEL.p_base_foot_stand[:, :2],
+                               atol=cfg.settle_tolerance)
+
+
+def test_zero_command_from_standing_stays_standing():
+    plant = Plant(GaitPlanner(MODEL))
+    plant.run(0.0, 1.0, (0.0, 0.0, 0.0))
+    assert all(r['mode'] is GaitMode.STANDING and not r['mask'].any() for r in plant.log)
+
+
+def test_turning_on_the_spot_and_sideways_walking():
+    plant = Plant(GaitPlanner(MODEL))
+    end = plant.run(0.0, 6.0, (0.0, 0.0, 0.2))
+    assert plant.yaw == pytest.approx(0.2 * 6.0, abs=0.1)
+    assert math.hypot(plant.x, plant.y) < 1e-6
+    plant.run(end, 6.0, (0.0, -0.04, 0.0))
+    assert plant.yaw == pytest.approx(1.2, abs=0.1)
+    # walked to the body's right, i.e. (sin yaw, -cos yaw) in the world
+    assert plant.x * math.sin(1.2) - plant.y * math.cos(1.2) > 0.15
+
+
+def test_aep_is_the_exact_planar_motion_of_the_neutral_point():
+    planner = GaitPlanner(MODEL)
+    t_sp = 0.75
+    for leg in range(6):
+        n = MODEL.p_base_foot_stand[leg]
+        aep = planner.aep(leg, [0.0, 0.0, 0.3], -0.1)
+        a = 0.3 * t_sp / 2
+        expected = np.array([math.cos(a) * n[0] - math.sin(a) * n[1],
+                             math.sin(a) * n[0] + math.cos(a) * n[1]])
+        np.testing.assert_allclose(aep[:2], expected, atol=1e-12)
+        aep = planner.aep(leg, [0.02, -0.04, 0.0], -0.1)
+        np.testing.assert_allclose(aep[:2], n[:2] + np.array([0.02, -0.04]) * t_sp / 2,
+                                   atol=1e-12)
+
+
+def test_commands_are_limited_to_speed_yaw_rate_and_stride():
+    planner = GaitPlanner(MODEL, GaitConfig(max_speed=0.06, stride_length=0.04))
+    cmd, limited = planner.limit_command(1.0, 0.0, 0.0)
+    assert limited
+    assert cmd[0] * 0.75 == pytest.approx(0.04)
+    cmd, limited = planner.limit_command(0.0, 0.0, 5.0)
+    assert limited and cmd[2] <= 0.3
+    travel = 2 * max(np.linalg.norm(MODEL.p_base_foot_stand[:, :2], axis=1)) * math.sin(
+        cmd[2] * 0.75 / 2)
+    assert travel <= 0.04 + 1e-9
+    cmd, limited = planner.limit_command(0.03, 0.0, 0.0)
+    assert not limited and cmd[0] == 0.03
+
+
+def test_gait_switch_at_runtime_lands_every_leg_before_the_new_pattern():
+    planner = GaitPlanner(MODEL)
+    plant = Plant(planner)
+    end = plant.run(0.0, 2.2, (0.05, 0.0, 0.0))
+    planner.configure(GaitConfig(gait='wave'))
+    end = plant.run(end, 8.0, (0.05, 0.0, 0.0))
+    modes = [r['mode'] for r in plant.log]
+    assert GaitMode.SWITCHING in modes
+    assert planner.active_config.gait == 'wave'
+    after = [r for r in plant.log if r['t'] > 5.0]
+    assert all(r['mask'].sum() <= 1 for r in after)
+    assert any(r['mask'].any() for r in after)
+    for rec in plant.log:
+        assert _no_adjacent(rec['mask'])
+
+
+def test_swing_targets_are_continuous_from_lift_off_to_touchdown():
+    plant = Plant(GaitPlanner(MODEL))
+    plant.run(0.0, 4.0, (0.06, 0.0, 0.1))
+    pos = np.array([r['pos'] for r in plant.log])
+    vel = np.array([r['vel'] for r in plant.log])
+    masks = np.array([r['mask'] for r in plant.log])
+    for leg in range(6):
+        both = masks[1:, leg] & masks[:-1, leg]
+        dq = np.abs(np.diff(pos[:, leg], axis=0))[both]
+        dv = np.abs(np.diff(vel[:, leg], axis=0))[both]
+        assert dq.max() < 0.05  # rad per 10 ms: no jumps
+        assert dv.max() < 0.5   # rad/s per 10 ms: no velocity jumps
+        starts = np.flatnonzero(masks[1:, leg] & ~masks[:-1, leg]) + 1
+        for k in starts:  # first target of a swing: at the measured foot, nearly at rest
+            assert np.max(np.abs(vel[k, leg])) < 0.05
+
+
+def test_time_going_backwards_restarts_from_standing():
+    planner = GaitPlanner(MODEL)
+    plant = Plant(planner)
+    plant.run(0.0, 1.0, (0.06, 0.0, 0.0))
+    planner.step(0.5, None, None)
+    assert planner.mode is GaitMode.STANDING
+
+
+def test_measured_q_shape_is_checked():
+    with pytest.raises(GaitError, match=r'measured_q: expected shape \(6, 3\)'):
+        GaitPlanner(MODEL).step(0.0, None, np.zeros(18))
