@@ -154,12 +154,18 @@ class SerialHmiBus:
             return f'implausible reply {word}'
         return word
 
-    def ping(self) -> list[int]:
-        """Ids answering a 0xE9 read."""
-        frames = [hmi.set_speed_read_position(i, self.speed) for i in self.ids]
-        replies = [self._reply(f, g) for f, g in zip(frames, self._exchange(frames),
-                                                     strict=True)]
-        return [i for i, r in zip(self.ids, replies, strict=True) if isinstance(r, int)]
+    def ping(self, retries: int = 3) -> list[int]:
+        """Ids answering a 0xE9 read (servos that miss one get ``retries`` tries)."""
+        alive: list[int] = []
+        for _ in range(retries):
+            todo = [i for i in self.ids if i not in alive]
+            if not todo:
+                break
+            frames = [hmi.set_speed_read_position(i, self.speed) for i in todo]
+            replies = [self._reply(f, g) for f, g in zip(frames, self._exchange(frames),
+                                                         strict=True)]
+            alive += [i for i, r in zip(todo, replies, strict=True) if isinstance(r, int)]
+        return [i for i in self.ids if i in alive]
 
     def cycle(self, targets: Mapping[int, int] | None) -> CycleResult:
         """One transaction per servo (two in SEPARATE mode)."""
@@ -263,13 +269,19 @@ class SerialDynamixelBus:
             n_bytes = max(0, n_bytes - len(data))
         return got
 
-    def ping(self) -> list[int]:
-        """Ids answering a ping (one instruction per id)."""
+    def ping(self, retries: int = 3) -> list[int]:
+        """Ids answering a ping (one instruction per id, up to ``retries`` tries each)."""
         alive = []
-        for i in self.ids:
-            self._send(dxl.ping(i))
-            if i in self._collect({i}, 14, 10):
-                alive.append(i)
+        margin, self.margin = self.margin, max(self.margin, 0.05)
+        try:
+            for i in self.ids:
+                for _ in range(retries):
+                    self._send(dxl.ping(i))
+                    if i in self._collect({i}, 14, 10):
+                        alive.append(i)
+                        break
+        finally:
+            self.margin = margin
         return alive
 
     def _write_all(self, address: int, size: int, values: Mapping[int, int]) -> bytes:

@@ -112,6 +112,8 @@ class ServoEmulator:
         self._lock = threading.Lock()
         self._out: deque[tuple[float, bytes]] = deque()
         self._wire_free = 0.0
+        self._host_free = 0.0
+        self.collisions = 0
         self._rx = bytearray()
         self._rx_t: list[float] = []
         self._frame_fate: dict[str, object] = {}
@@ -230,9 +232,15 @@ class ServoEmulator:
                 self._wire_free = max(self._wire_free, t_arrival) + self.byte_time
                 self._hmi_byte(b, self._wire_free)
             return
-        start = max(self._wire_free, t_arrival)
+        if self._out and self._out[-1][0] > t_arrival:
+            # The host started sending while servos still had replies to send: on a
+            # half-duplex line they collide, and the late replies are lost.
+            self._out.clear()
+            self.collisions += 1
+        start = max(self._host_free, t_arrival)
         times = [start + (k + 1) * self.byte_time for k in range(len(data))]
-        self._wire_free = times[-1]
+        self._host_free = times[-1]
+        self._wire_free = max(self._wire_free, times[-1])
         if self.echo:
             self._emit(times[-1], bytes(data))
         self._rx += data
@@ -433,7 +441,8 @@ class ServoEmulator:
                 packet = dxl.fast_sync_status(blocks)
                 if self._active('corrupt', None, 'reply'):
                     packet = self._flip(packet)
-                begin = max(self._wire_free, t + self.return_delay)
+                late = self._active('delay', None)
+                begin = max(self._wire_free, t + self.return_delay + (late.delay if late else 0))
                 self._wire_free = begin + len(packet) * self.byte_time
                 self._emit(self._wire_free, packet)
 
