@@ -21,7 +21,7 @@ Public API
     :func:`rotation_from_paper_angles`, :func:`paper_angles_from_rotation`,
     :func:`paper_euler_rates`, :func:`omega_from_paper_euler_rates`, :func:`base_from_paper`,
     :func:`paper_from_base`.
-    Whole body: :func:`stance_joint_rates` (form 'exact' or 'paper'),
+    Whole body: :func:`stance_joint_rates` (form 'exact' or 'paper'), :func:`stance_step`,
     :func:`paper_joint_rates` (eq. (58) as printed), :func:`body_pose_ik`.
     Stability: :func:`support_polygon`, :func:`stability_margin` (S_M, S_L, NESM),
     :func:`limiting_angles`.
@@ -75,6 +75,7 @@ from .wholebody import (
     paper_joint_rates,
     stance_joint_rates,
     stance_joint_rates_reference,
+    stance_step,
 )
 
 __all__ = [
@@ -117,5 +118,6 @@ __all__ = [
     'stability_margin',
     'stance_joint_rates',
     'stance_joint_rates_reference',
+    'stance_step',
     'support_polygon',
 ]

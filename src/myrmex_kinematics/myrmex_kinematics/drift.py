@@ -15,7 +15,8 @@ Formulations:
     paper-hip  the rotation term about the hips but with consistent base_link frames
                (``stance_joint_rates(form='paper')``), zero-order hold;
     exact-zoh  the exact rate law (rotation about the feet), zero-order hold;
-    exact-rk4  the exact rate law integrated with RK4 over each T_s (the law itself);
+    exact-rk4  the exact rate law integrated with RK4 over each T_s
+               (:func:`~myrmex_kinematics.wholebody.stance_step`);
     position   :func:`~myrmex_kinematics.wholebody.body_pose_ik` at each step.
 
 Run ``python -m myrmex_kinematics.drift`` to print the table (Markdown, mm).
@@ -33,7 +34,7 @@ from numpy.typing import NDArray
 from .frames import rot_x, rot_y, rot_z
 from .leg import fk
 from .model import HexapodModel, load_model
-from .wholebody import Form, body_pose_ik, paper_joint_rates, stance_joint_rates
+from .wholebody import Form, body_pose_ik, paper_joint_rates, stance_joint_rates, stance_step
 
 __all__ = ['FORMS', 'MOTIONS', 'DriftResult', 'drift_table', 'format_table', 'run_drift']
 
@@ -95,13 +96,7 @@ def run_drift(model: HexapodModel, motion: str, stance: tuple[bool, ...],
             ok = ok and bool(np.all(res.success))
             q = res.q
         elif form == 'exact-rk4':
-            def f(qq: FloatArray) -> FloatArray:
-                return stance_joint_rates(model, qq, mask, v_base, w_base, 'exact')
-            k1 = f(q)
-            k2 = f(q + 0.5 * T_S * k1)
-            k3 = f(q + 0.5 * T_S * k2)
-            k4 = f(q + T_S * k3)
-            q = q + T_S / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            q = stance_step(model, q, mask, v_base, w_base, T_S)
         elif form.startswith('paper-58'):
             angle = k * paper_rates * T_S
             v_world = rot_t(t0) @ v_base
@@ -132,7 +127,9 @@ def format_table(table: dict[tuple[str, str, str], DriftResult]) -> str:
             cells = []
             for f in FORMS:
                 r = table[(s, m, f)]
-                cells.append(f'{r.max_drift * 1e3:.4f}' + ('' if r.ok else ' (IK failed)'))
+                mm = r.max_drift * 1e3
+                text = f'{mm:.3f}' if mm >= 1e-3 else f'{mm:.1e}'
+                cells.append(text + ('' if r.ok else ' (IK failed)'))
             lines.append(f'| {s} | {m} | ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
 

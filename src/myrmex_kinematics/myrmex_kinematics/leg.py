@@ -168,18 +168,15 @@ def ik(model: HexapodModel, p_base_foot: ArrayLike, *, thigh: int = 1,
     kern.ik_batch(flat, model.p_base_hip, model.hip_yaw, model.coxa_length, model.coxa_drop,
                   model.femur_length, model.tibia_length, model.q_lower, model.q_upper,
                   int(thigh), int(knee), q, code)
-    return IKResult.from_codes(q.reshape(*lead, 6, 3), code.reshape(*lead, 6))
+    return IKResult(q.reshape(*lead, 6, 3), code.reshape(*lead, 6))
 
 
 def ik_all_branches(model: HexapodModel, p_base_foot: ArrayLike) -> IKResult:
-    """All four IK branches (:data:`BRANCHES` order): q (..., 6, 4, 3), success (..., 6, 4)."""
+    """All four IK branches (:data:`BRANCHES` order): q (..., 6, 4, 3), code (..., 6, 4)."""
     p = legs_array(p_base_foot, 'p_base_foot')
     results = [ik(model, p, thigh=t, knee=k) for t, k in BRANCHES]
-    return IKResult(
-        q=np.stack([r.q for r in results], axis=-2),
-        success=np.stack([r.success for r in results], axis=-1),
-        reason=np.stack([r.reason for r in results], axis=-1),
-    )
+    return IKResult(q=np.stack([r.q for r in results], axis=-2),
+                    code=np.stack([r.code for r in results], axis=-1))
 
 
 def ik_nearest(model: HexapodModel, p_base_foot: ArrayLike, q_ref: ArrayLike) -> IKResult:
@@ -195,6 +192,5 @@ def ik_nearest(model: HexapodModel, p_base_foot: ArrayLike, q_ref: ArrayLike) ->
     best = np.where(np.any(allb.success, axis=-1), best, 0)
     idx = best[..., None, None]
     q = np.take_along_axis(allb.q, np.broadcast_to(idx, (*best.shape, 1, 3)), axis=-2)[..., 0, :]
-    success = np.take_along_axis(allb.success, best[..., None], axis=-1)[..., 0]
-    reason = np.take_along_axis(allb.reason, best[..., None], axis=-1)[..., 0]
-    return IKResult(q=q, success=success, reason=reason)
+    code = np.take_along_axis(allb.code, best[..., None], axis=-1)[..., 0]
+    return IKResult(q=q, code=code)

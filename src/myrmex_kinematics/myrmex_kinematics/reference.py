@@ -47,19 +47,23 @@ class IKResult:
             target is too close), clipped to the joint limits; 'joint_limit' gives the
             solution clipped to the limits; 'singular' (target on the thigh axis) keeps the
             thigh at 0 and solves the rest.
+        code: (..., 6) int8 index into :data:`IK_REASONS` (0 = success).
         success: (..., 6) bool, True when the foot reaches the target within the limits.
         reason: (..., 6) str, '' on success, else 'unreachable', 'joint_limit' or 'singular'.
     """
 
     q: FloatArray
-    success: NDArray[np.bool_]
-    reason: NDArray[np.str_]
+    code: NDArray[np.int8]
 
-    @classmethod
-    def from_codes(cls, q: FloatArray, code: NDArray[np.int8]) -> IKResult:
-        """Build a result from the integer codes of :data:`IK_REASONS`."""
-        reasons = np.array(IK_REASONS)[code]
-        return cls(q=q, success=code == 0, reason=reasons)
+    @property
+    def success(self) -> NDArray[np.bool_]:
+        """(..., 6) bool: the leg reaches its target within the joint limits."""
+        return np.asarray(self.code == 0)
+
+    @property
+    def reason(self) -> NDArray[np.str_]:
+        """(..., 6) str: '' on success, else 'unreachable', 'joint_limit' or 'singular'."""
+        return np.array(IK_REASONS)[self.code]
 
 
 def legs_array(x: ArrayLike, name: str) -> FloatArray:
@@ -166,4 +170,4 @@ def ik_reference(
     qc = np.clip(q, model.q_lower, model.q_upper)
     limited = np.any(np.abs(qc - q) > 1e-12, axis=-1)
     code = np.where(unreachable, 1, np.where(singular, 3, np.where(limited, 2, 0)))
-    return IKResult.from_codes(qc, code.astype(np.int8))
+    return IKResult(qc, code.astype(np.int8))

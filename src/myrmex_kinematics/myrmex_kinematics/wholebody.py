@@ -37,6 +37,7 @@ __all__ = [
     'paper_joint_rates',
     'stance_joint_rates',
     'stance_joint_rates_reference',
+    'stance_step',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -101,6 +102,31 @@ def stance_joint_rates(
                          model.coxa_length, model.coxa_drop, model.femur_length,
                          model.tibia_length, out)
     return out
+
+
+def stance_step(
+        model: HexapodModel, q: ArrayLike, stance_mask: ArrayLike, v_base: ArrayLike,
+        w_base: ArrayLike, dt: float, form: Form = 'exact') -> FloatArray:
+    """Joint angles (6, 3) rad after moving the body at (v_base, w_base) for ``dt`` seconds.
+
+    Integrates :func:`stance_joint_rates` with one classical Runge-Kutta (RK4) step, so
+    that a controller holding a body twist over a control period does not pay the
+    first-order drift of ``q + dt * qdot`` (0.3-0.5 mm per 10 deg at 1 deg per step; see
+    the README's foot-drift table). Swing legs (mask False) keep their angles. Arguments
+    as :func:`stance_joint_rates`; ``dt`` in s.
+    """
+    q0 = np.array(q, dtype=np.float64)
+    if q0.shape != (6, 3):
+        msg = f'q: expected shape (6, 3), got {q0.shape}'
+        raise ShapeError(msg)
+    mask = _mask(stance_mask)
+    v = _vec(v_base, 'v_base')
+    w = _vec(w_base, 'w_base')
+    k1 = stance_joint_rates(model, q0, mask, v, w, form)
+    k2 = stance_joint_rates(model, q0 + 0.5 * dt * k1, mask, v, w, form)
+    k3 = stance_joint_rates(model, q0 + 0.5 * dt * k2, mask, v, w, form)
+    k4 = stance_joint_rates(model, q0 + dt * k3, mask, v, w, form)
+    return q0 + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 def stance_joint_rates_reference(
@@ -185,5 +211,4 @@ def body_pose_ik(
         return res
     qs = legs_array(q_swing, 'q_swing')
     q = np.where(mask[:, None], res.q, qs)
-    return IKResult(q=q, success=np.where(mask, res.success, True),
-                    reason=np.where(mask, res.reason, ''))
+    return IKResult(q=q, code=np.where(mask, res.code, 0).astype(np.int8))
