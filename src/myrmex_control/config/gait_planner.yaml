@@ -1,0 +1,20 @@
+# gait_planner parameters (descriptions and ranges: myrmex_control/gait_params.py).
+gait_planner:
+  ros__parameters:
+    gait: tripod                     # tripod | ripple | wave (switchable at runtime)
+    tripod_duty_factor: 0.5          # support fraction; the paper's beta_leg
+    ripple_duty_factor: 0.6666666666666666
+    wave_duty_factor: 0.8333333333333334
+    cycle_time: 1.5                  # s
+    stride_length: 0.1               # m, the paper's maximum
+    step_height: 0.03                # m
+    max_speed: 0.06                  # m/s, the paper's walking speed
+    max_yaw_rate: 0.3                # rad/s
+    max_accel: 0.3                   # m/s^2
+    max_yaw_accel: 1.5               # rad/s^2
+    cmd_timeout: 0.5                 # s
+    joint_states_timeout: 0.2        # s
+    settle_tolerance: 0.006          # m
+    knots: 9
+    rate: 100.0                      # Hz
+    diagnostics_period: 1.0          # s

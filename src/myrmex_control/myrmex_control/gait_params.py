@@ -1,0 +1,69 @@
+"""Parameter table of the ``gait_planner`` node and its mapping to :class:`GaitConfig`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, GaitConfig
+from myrmex_kinematics.params import ParamSpec, ParamTable
+
+__all__ = ['TABLE', 'config_from_params']
+
+
+def _duty(gait: str, default: float) -> ParamSpec:
+    low = MIN_DUTY_FACTOR[gait]
+    return ParamSpec(f'{gait}_duty_factor', default,
+                     f'duty factor of the {gait} gait: support time / cycle time; at least '
+                     f'{low:.4g} so that no two adjacent legs swing together', (low, 0.95))
+
+
+TABLE = ParamTable([
+    ParamSpec('gait', 'tripod', 'gait pattern; a change takes effect once every leg has '
+              'landed', choices=GAITS),
+    _duty('tripod', 0.5),
+    _duty('ripple', MIN_DUTY_FACTOR['ripple']),
+    _duty('wave', MIN_DUTY_FACTOR['wave']),
+    ParamSpec('cycle_time', 1.5, 'gait cycle time T_c = T_sp + T_ip (s); a change takes '
+              'effect once every leg has landed', (0.5, 10.0)),
+    ParamSpec('stride_length', 0.1, 'longest foot travel during one stance (m); commands are '
+              'scaled down to keep within it', (0.005, 0.1)),
+    ParamSpec('step_height', 0.03, 'foot lift above the PEP-AEP chord at mid-swing (m)',
+              (0.0, 0.08)),
+    ParamSpec('max_speed', 0.06, 'top walking speed |(vx, vy)| (m/s); faster commands are '
+              'scaled down', (0.0, 0.15)),
+    ParamSpec('max_yaw_rate', 0.3, 'top turning rate |wz| (rad/s)', (0.0, 1.0)),
+    ParamSpec('max_accel', 0.3, 'acceleration limit of the body twist (m/s^2)', (0.01, 5.0)),
+    ParamSpec('max_yaw_accel', 1.5, 'yaw acceleration limit of the body twist (rad/s^2)',
+              (0.01, 20.0)),
+    ParamSpec('cmd_timeout', 0.5, 'cmd_vel older than this is dropped and the robot stops on '
+              'six legs (s)', (0.05, 10.0)),
+    ParamSpec('joint_states_timeout', 0.2, 'joint_states older than this are not used for '
+              "lift-off points (the planner's own estimate is used) (s)", (0.01, 10.0)),
+    ParamSpec('settle_tolerance', 0.006, 'when stopping, a foot this close to its neutral '
+              'point (horizontally) is not re-placed (m)', (0.001, 0.05)),
+    ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
+              (3, 50)),
+    ParamSpec('rate', 100.0, 'planner tick rate on the node clock (Hz)', (5.0, 1000.0),
+              read_only=True),
+    ParamSpec('diagnostics_period', 1.0, 'period of the /diagnostics status (s)', (0.05, 60.0),
+              read_only=True),
+])
+
+
+def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
+    """The planner settings for a validated set of parameter values."""
+    return GaitConfig(
+        gait=str(values['gait']),
+        duty_factors={g: float(values[f'{g}_duty_factor']) for g in GAITS},
+        cycle_time=float(values['cycle_time']),
+        stride_length=float(values['stride_length']),
+        step_height=float(values['step_height']),
+        max_speed=float(values['max_speed']),
+        max_yaw_rate=float(values['max_yaw_rate']),
+        max_accel=float(values['max_accel']),
+        max_yaw_accel=float(values['max_yaw_accel']),
+        cmd_timeout=float(values['cmd_timeout']),
+        settle_tolerance=float(values['settle_tolerance']),
+        knots=int(values['knots']),
+    )

@@ -1,0 +1,159 @@
+"""``gait_planner``: rclpy adapter over :class:`myrmex_control.gait.GaitPlanner`.
+
+Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10) and ``joint_states``
+(sensor_msgs/JointState, sensor-data QoS). Every tick (``rate`` Hz on the node clock, sim
+time under ``use_sim_time``) publishes ``gait/swing_targets`` (sensor_msgs/JointState: the
+joints of the legs in swing only, position rad and velocity rad/s; empty when all six legs
+stand) and ``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``), both stamped
+with the tick time; ``/diagnostics`` every ``diagnostics_period``. What the posture
+controller does with them is in :mod:`myrmex_control.gait`.
+
+The clock is read once per tick; ``cmd_vel`` carries no stamp, so its receive time on the
+node clock is its age. Non-finite commands are refused (the previous command then ages out).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from myrmex_control.errors import GaitError
+from myrmex_control.gait import GaitPlanner, VelocityCommand
+from myrmex_control.gait_params import TABLE, config_from_params
+from myrmex_kinematics.params import ParameterConfigError
+
+_JOINT_INDEX = {f'leg{i + 1}_{j}': (i, k) for i in range(6)
+                for k, j in enumerate(('thigh', 'femur', 'tibia'))}
+
+
+class GaitPlannerNode(Node):
+    """The gait and leg-trajectory planner node."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('gait_planner', **kwargs)
+        self._params = TABLE.declare(self, on_change=self._on_params)
+        from myrmex_kinematics import load_model
+
+        self._planner = GaitPlanner(load_model(), config_from_params(self._params.values))
+        self._cmd: VelocityCommand | None = None
+        self._q = np.full((6, 3), math.nan)
+        self._q_rx_ns: int | None = None
+        self._rejected = 0
+        self._ticks = 0
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_swing = self.create_publisher(JointState, 'gait/swing_targets', reliable)
+        self._pub_twist = self.create_publisher(TwistStamped, 'gait/body_twist', reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd, reliable)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
+                                 qos_profile_sensor_data)
+        self.create_timer(1.0 / float(self._params['rate']), self._on_tick)
+        self.create_timer(float(self._params['diagnostics_period']), self._on_diagnostics)
+        self.get_logger().info(
+            f'gait planner: {self._params["gait"]}, cycle {self._params["cycle_time"]} s, '
+            f'top speed {self._params["max_speed"]} m/s, {self._params["rate"]} Hz')
+
+    def _on_params(self, values: Any) -> None:
+        self._planner.configure(config_from_params(values))
+
+    def _on_cmd(self, msg: Twist) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        try:
+            self._cmd = VelocityCommand(now, float(msg.linear.x), float(msg.linear.y),
+                                        float(msg.angular.z))
+        except GaitError as exc:
+            self._rejected += 1
+            self.get_logger().warning(f'{exc}: refused', throttle_duration_sec=2.0)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        for name, pos in zip(msg.name, msg.position, strict=False):
+            index = _JOINT_INDEX.get(name)
+            if index is not None:
+                self._q[index] = pos
+        self._q_rx_ns = self.get_clock().now().nanoseconds
+
+    def _on_tick(self) -> None:
+        now = self.get_clock().now()
+        t = now.nanoseconds * 1e-9
+        q = None
+        timeout_ns = float(self._params['joint_states_timeout']) * 1e9
+        if self._q_rx_ns is not None and now.nanoseconds - self._q_rx_ns <= timeout_ns:
+            q = self._q.copy()
+        swing, twist = self._planner.step(t, self._cmd, q)
+        self._ticks += 1
+        stamp = now.to_msg()
+        targets = JointState()
+        targets.header.stamp = stamp
+        targets.name = swing.joint_names()
+        targets.position = swing.positions()
+        targets.velocity = swing.velocities()
+        self._pub_swing.publish(targets)
+        out = TwistStamped()
+        out.header.stamp = stamp
+        out.header.frame_id = 'base_link'
+        out.twist.linear.x, out.twist.linear.y = float(twist.linear[0]), float(twist.linear[1])
+        out.twist.angular.z = float(twist.angular[2])
+        self._pub_twist.publish(out)
+        for message in self._planner.status.messages:
+            self.get_logger().warning(message, throttle_duration_sec=2.0)
+
+    def _on_diagnostics(self) -> None:
+        now = self.get_clock().now()
+        st = self._planner.status
+        level, message = DiagnosticStatus.OK, st.mode.value
+        if st.messages or self._rejected:
+            level = DiagnosticStatus.WARN
+            message = '; '.join(st.messages) or f'{self._rejected} cmd_vel refused'
+        status = DiagnosticStatus(level=level, name='gait_planner', hardware_id='myrmex',
+                                  message=message)
+        status.values = [
+            KeyValue(key='mode', value=st.mode.value),
+            KeyValue(key='gait', value=self._planner.active_config.gait),
+            KeyValue(key='phase', value=f'{st.phase:.3f}'),
+            KeyValue(key='swing_legs', value=''.join(
+                str(i + 1) for i in range(6) if st.swing[i])),
+            KeyValue(key='command_limited', value=str(st.limited).lower()),
+            KeyValue(key='command_stale', value=str(st.stale_command).lower()),
+            KeyValue(key='cmd_vel_refused', value=str(self._rejected)),
+            KeyValue(key='joint_states', value='none' if self._q_rx_ns is None else 'ok'),
+            KeyValue(key='ticks', value=str(self._ticks)),
+        ]
+        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
+                                               status=[status]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the gait planner until shutdown; exit non-zero on a configuration error."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = GaitPlannerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterConfigError, GaitError) as exc:
+        if node is not None:
+            raise
+        rclpy.logging.get_logger('gait_planner').fatal(f'cannot start: {exc}')
+        rclpy.try_shutdown()
+        sys.exit(1)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

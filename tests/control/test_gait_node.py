@@ -1,0 +1,100 @@
+"""``gait_planner`` over real rclpy: in-process on a private context, and as its executable."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from rclpy.parameter import Parameter
+
+from myrmex_kinematics import JOINT_NAMES, load_model
+
+MODEL = load_model()
+
+
+@pytest.fixture
+def gait(rclpy_context):
+    from geometry_msgs.msg import Twist, TwistStamped
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    from myrmex_control.nodes.gait_node import GaitPlannerNode
+
+    node = rclpy_context.add(GaitPlannerNode(context=rclpy_context.context, parameter_overrides=[
+        Parameter('cycle_time', value=0.6), Parameter('cmd_timeout', value=0.2)]))
+    probe = rclpy_context.node('gait_probe')
+    got = {'swing': [], 'twist': []}
+    probe.create_subscription(JointState, 'gait/swing_targets', got['swing'].append, 100)
+    probe.create_subscription(TwistStamped, 'gait/body_twist', got['twist'].append, 100)
+    pub_cmd = probe.create_publisher(Twist, 'cmd_vel', 10)
+    pub_js = probe.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+    assert rclpy_context.spin_until(lambda: pub_cmd.get_subscription_count() > 0
+                                    and len(got['twist']) > 0)
+
+    def joint_states():
+        msg = JointState(name=list(JOINT_NAMES),
+                         position=[float(x) for x in MODEL.q_stand.reshape(18)])
+        pub_js.publish(msg)
+
+    def command(vx=0.0, vy=0.0, wz=0.0):
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.angular.z = vx, vy, wz
+        pub_cmd.publish(msg)
+
+    return node, got, command, joint_states
+
+
+def _legs(msg):
+    return sorted({int(n[3]) for n in msg.name})
+
+
+def test_walks_on_a_tripod_and_stops_on_six_legs_when_cmd_vel_goes_stale(rclpy_context, gait):
+    node, got, command, joint_states = gait
+    assert _legs(got['swing'][-1]) == []  # standing: empty swing targets
+    for _ in range(60):  # 1.2 s of commands at 50 Hz
+        command(vx=0.06)
+        joint_states()
+        rclpy_context.spin_for(0.02)
+    walking = got['swing'][-40:]
+    assert all(_legs(m) in ([1, 3, 5], [2, 4, 6]) for m in walking)
+    msg = walking[-1]
+    assert len(msg.position) == len(msg.velocity) == 9
+    assert all(math.isfinite(x) for x in msg.position)
+    twist = got['twist'][-1]
+    assert twist.header.frame_id == 'base_link'
+    assert twist.twist.linear.x == pytest.approx(0.06)
+    # no more commands: after cmd_timeout the robot re-centres its feet and stands
+    assert rclpy_context.spin_until(lambda: node._planner.mode.value == 'standing', timeout=5.0)
+    rclpy_context.spin_for(0.1)
+    assert _legs(got['swing'][-1]) == []
+    assert got['twist'][-1].twist.linear.x == 0.0
+
+
+def test_nan_command_is_refused(rclpy_context, gait):
+    node, got, command, _ = gait
+    command(vx=math.nan)
+    assert rclpy_context.spin_until(lambda: node._rejected == 1)
+    rclpy_context.spin_for(0.1)
+    assert node._cmd is None
+    assert _legs(got['swing'][-1]) == []
+
+
+def test_runtime_parameters_are_checked(rclpy_context, gait):
+    node = gait[0]
+    assert node.set_parameters([Parameter('gait', value='wave')])[0].successful
+    assert node._planner.config.gait == 'wave'
+    bad = node.set_parameters([Parameter('ripple_duty_factor', value=0.5)])[0]
+    assert not bad.successful and 'ripple_duty_factor' in bad.reason
+    bad = node.set_parameters([Parameter('gait', value='gallop')])[0]
+    assert not bad.successful and 'not one of' in bad.reason
+    bad = node.set_parameters([Parameter('stride_length', value=0.2)])[0]
+    assert not bad.successful and 'stride_length' in bad.reason
+
+
+def test_invalid_start_parameters_are_refused(rclpy_context):
+    from myrmex_control.nodes.gait_node import GaitPlannerNode
+    from myrmex_kinematics.params import ParameterConfigError
+
+    with pytest.raises(ParameterConfigError, match=r'wave_duty_factor: .*out of range'):
+        GaitPlannerNode(context=rclpy_context.context, parameter_overrides=[
+            Parameter('wave_duty_factor', value=0.5)])
