@@ -55,3 +55,18 @@ def test_errors_name_the_entry(tmp_path):
         load_calibration(f, 'hmi')
     with pytest.raises(CalibrationError, match="unknown protocol 'pwm'"):
         load_calibration(f, 'pwm')
+
+
+def test_model_servo_zero_is_applied():
+    from myrmex_kinematics import load_model
+
+    model = load_model()
+    zero = dict(zip(model.joint_names, model.servo_zero.reshape(-1).tolist(), strict=True))
+    cal = load_calibration(None, 'hmi', zero)
+    tibia = cal.by_name['leg2_tibia']
+    assert tibia.zero == pytest.approx(zero['leg2_tibia'])
+    assert tibia.to_tick(tibia.zero) == 1500
+    # The nominal stance is inside every servo's range.
+    for name, q in zip(model.joint_names, model.q_stand.reshape(-1), strict=True):
+        low, high = cal.by_name[name].servo_limits()
+        assert low < q < high, name

@@ -1,10 +1,11 @@
 # Servo calibration of the Myrmex servo bus (read by myrmex_hw.calibration).
 #
-# For every joint: servo_angle = direction * q + offset (rad), tick = center + ticks_per_rad *
-# servo_angle. q is the joint angle of the kinematic model (myrmex_kinematics). offset is the
-# servo angle at which the joint sits at its model zero: the paper's zero-pose offset between
-# the DH zero and the servo zero (paper, Sec. III). Measure it per robot with the procedure in
-# src/myrmex_hw/README.md; the values below are the nominal assembly (servo neutral = DH zero).
+# For every joint: servo_angle = direction * (q - zero) + offset (rad), tick = center +
+# ticks_per_rad * servo_angle. q is the joint angle of the kinematic model; zero is the
+# model's servo_zero (robot description of myrmex_kinematics, joints.*.servo_zero_deg): the
+# paper's zero-pose offset between the DH zero and the servo zero (Sec. III). offset is this
+# robot's measured trim at that pose (rad); measure it with the procedure in
+# src/myrmex_hw/README.md. The values below are the nominal assembly (no trim).
 # Per-protocol scales apply to every joint; any joint may override them.
 
 hmi:                       # Hitec HSR-5990TG: 600..2400 us, 1500 neutral, 10 units per degree

@@ -2,13 +2,15 @@
 
 Servo ticks exist only inside ``myrmex_hw``. For each joint::
 
-    servo_angle = direction * q + offset            (rad)
+    servo_angle = direction * (q - zero) + offset   (rad)
     tick        = center + ticks_per_rad * servo_angle
 
-where ``q`` is the joint angle of the kinematic model (DH convention of
-``myrmex_kinematics``), ``offset`` is the servo angle at which the joint is at its model
-zero (the paper's zero-pose offsets between DH zero and servo zero) and ``direction`` is
-+1 or -1 for a servo mounted the other way round. ``center``, ``tick_min`` and
+where ``q`` is the joint angle of the kinematic model (``myrmex_kinematics``), ``zero`` is
+the model's ``servo_zero`` (the joint angle at which the servo sits at its neutral: the
+paper's zero-pose offset between the DH zero and the servo zero, from the robot
+description), ``offset`` is this robot's measured trim (servo angle error at that pose,
+from the calibration procedure) and ``direction`` is +1 or -1 for a servo mounted the
+other way round. ``center``, ``tick_min`` and
 ``tick_max`` are the servo's neutral and mechanical range in ticks.
 
 The file format is ``config/calibration.yaml``; every key is documented there.
@@ -47,7 +49,7 @@ class JointCalibration:
     Attributes:
         name: joint name ``leg<i>_<thigh|femur|tibia>``.
         servo_id: bus id of the servo.
-        offset: servo angle at the joint's model zero (rad).
+        offset: measured trim, servo angle when the joint is at ``zero`` (rad).
         direction: +1 or -1.
         ticks_per_rad: servo ticks per radian of servo angle.
         center: tick at servo angle 0.
@@ -63,13 +65,14 @@ class JointCalibration:
     center: int
     tick_min: int
     tick_max: int
+    zero: float = 0.0
 
     def to_tick(self, q: float) -> int:
         """Tick for joint angle ``q`` (rad), rounded; raises if outside the servo range."""
         if not math.isfinite(q):
             msg = f'{self.name}: joint angle {q!r} is not finite'
             raise CalibrationError(msg)
-        tick = round(self.center + self.ticks_per_rad * (self.direction * q + self.offset))
+        tick = round(self.center + self.ticks_per_rad * (self.direction * (q - self.zero) + self.offset))
         if not self.tick_min <= tick <= self.tick_max:
             msg = (f'{self.name} (servo {self.servo_id}): {q:.4f} rad is tick {tick}, '
                    f'outside the servo range [{self.tick_min}, {self.tick_max}]')
@@ -78,7 +81,8 @@ class JointCalibration:
 
     def to_rad(self, tick: float) -> float:
         """Joint angle (rad) for servo reading ``tick``."""
-        return self.direction * ((tick - self.center) / self.ticks_per_rad - self.offset)
+        servo = (tick - self.center) / self.ticks_per_rad - self.offset
+        return self.direction * servo + self.zero
 
     def servo_limits(self) -> tuple[float, float]:
         """Joint-angle interval (rad) the servo range covers, ``(low, high)``."""
@@ -130,11 +134,13 @@ def _number(where: str, value: Any) -> float:
     return float(value)
 
 
-def load_calibration(path: str | Path | None, protocol: str) -> ServoCalibration:
+def load_calibration(path: str | Path | None, protocol: str,
+                     zero: Mapping[str, float] | None = None) -> ServoCalibration:
     """Load the calibration of ``protocol`` (``hmi``, ``dynamixel`` or ``mock``).
 
     ``mock`` uses the Dynamixel scale. ``path`` ``None`` or empty uses
-    :func:`default_calibration_path`.
+    :func:`default_calibration_path`. ``zero`` maps joint names to the model's
+    ``servo_zero`` (rad); missing joints use 0.
 
     Raises:
         CalibrationError: unreadable file, missing or invalid entry (named in the message).
@@ -185,5 +191,6 @@ def load_calibration(path: str | Path | None, protocol: str) -> ServoCalibration
         joints.append(JointCalibration(
             name=str(name), servo_id=servo_id, offset=offset, direction=int(direction),
             ticks_per_rad=fields['ticks_per_rad'], center=int(fields['center']),
-            tick_min=int(fields['tick_min']), tick_max=int(fields['tick_max'])))
+            tick_min=int(fields['tick_min']), tick_max=int(fields['tick_max']),
+            zero=float((zero or {}).get(str(name), 0.0))))
     return ServoCalibration(protocol, joints)

@@ -61,8 +61,9 @@ PARAMS = ParamTable([
               'instead of clamped', range=(0.0, 3.2)),
     ParamSpec('reconnect_period', 0.5, 'seconds between attempts to reopen a lost port',
               range=(0.05, 30.0), read_only=True),
-    ParamSpec('max_joint_speed', 20.0, 'rad/s; faster apparent motion is a corrupt reading',
-              range=(0.1, 1000.0), read_only=True),
+    ParamSpec('max_joint_speed', 0.0, 'rad/s; faster apparent motion is a corrupt reading '
+              '(0 = twice the servo speed of the robot description)', range=(0.0, 1000.0),
+              read_only=True),
     ParamSpec('diagnostics_period', 1.0, 'seconds between /diagnostics messages',
               range=(0.1, 60.0), read_only=True),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
@@ -92,6 +93,7 @@ class ServoBridgeNode(LifecycleNode):
         self._durations: list[float] = []
         self._wire: list[float] = []
         self._lost = False
+        self._max_speed = 20.0
 
     # -- lifecycle ------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -102,7 +104,10 @@ class ServoBridgeNode(LifecycleNode):
 
             model = load_model(p['robot_description_file'] or None)
             lower, upper = limits_from_model(model.q_lower, model.q_upper)
-            self.calibration = load_calibration(p['calibration_file'] or None, protocol)
+            zero = dict(zip(model.joint_names, model.servo_zero.reshape(-1).tolist(),
+                            strict=True))
+            self.calibration = load_calibration(p['calibration_file'] or None, protocol, zero)
+            self._max_speed = p['max_joint_speed'] or 2.0 * model.max_joint_speed
             self.gate = CommandGate(self.calibration, lower, upper, p['reject_margin'],
                                     p['command_timeout'])
             self.bus = self._make_bus(protocol, self.calibration)
@@ -164,7 +169,7 @@ class ServoBridgeNode(LifecycleNode):
                                 period=1.0 / rate if rate else 0.0,
                                 reconnect_period=self.params['reconnect_period'],
                                 notify=self._guard.trigger,
-                                max_speed=self.params['max_joint_speed'])
+                                max_speed=self._max_speed)
         self.worker.start()
         self._active = True
         self._watchdog_fired = False
