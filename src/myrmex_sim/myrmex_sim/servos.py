@@ -2,8 +2,10 @@
 
 The HSR-5990TG has no torque control: its controller drives the output towards the
 commanded position as fast as the motor allows. The model keeps a set-point that moves
-towards the command at no more than the no-load speed, and the physics engine's motor
-follows the set-point with a torque limited to the stall torque.
+towards the command at no more than the no-load speed, and the physics engine's joint
+motor (an implicit, constraint-based PD loop) follows the set-point with its torque
+limited to the stall torque. An explicit PD torque loop was tried and rejected: the light
+tibia (46 g) and the stall torque make it chatter in contact at 400 Hz.
 
 Datasheet figures (Hitec, "HSR Serial Communication / Hitec Robot Servos", 2007-09-23,
 as collected in ``shared/reference/servo-and-imu-protocols.md`` §1.1):

@@ -27,6 +27,7 @@ from myrmex_sim.world import BlockBody, PlatformBody, RobotBody, World
 
 __all__ = [
     'MAG_FIELD_WORLD',
+    'NS_PER_S',
     'ContactSample',
     'GroundTruth',
     'JointSample',
@@ -38,7 +39,7 @@ __all__ = [
 
 #: Earth's field near São Paulo (IGRF, approximate), world frame x east, y north, z up, T.
 MAG_FIELD_WORLD = (-6.5e-6, 16.5e-6, 14.3e-6)
-_NS = 1_000_000_000
+NS_PER_S = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -59,8 +60,8 @@ class SimConfig:
         bus_emulation: emulate the HMI bus round-robin (72 ms per pass).
         bus_baud: bus speed for the emulation, baud.
         servo_voltage: ``'6.0'`` or ``'7.4'`` (selects the datasheet limits).
-        servo_kp: pybullet position gain of the servo loop.
-        servo_kd: pybullet velocity gain of the servo loop.
+        servo_kp: pybullet position gain of the joint motors.
+        servo_kd: pybullet velocity gain of the joint motors.
         solver_iterations: constraint solver iterations per step.
         imu: IMU figures (its ``rate`` and ``enabled`` are set from the fields above).
         mag_field: Earth's field, world frame (x east, y north, z up), T.
@@ -82,7 +83,7 @@ class SimConfig:
     servo_voltage: str = '7.4'
     servo_kp: float = 0.5
     servo_kd: float = 1.0
-    solver_iterations: int = 50
+    solver_iterations: int = 20
     imu: ImuNoise = field(default_factory=ImuNoise)
     mag_field: tuple[float, float, float] = MAG_FIELD_WORLD
     options: ScenarioOptions = field(default_factory=ScenarioOptions)
@@ -97,7 +98,7 @@ class SimConfig:
     def check(self) -> list[str]:
         """Reasons this configuration is invalid (empty if valid)."""
         errors = []
-        if self.physics_rate <= 0 or _NS % self.physics_rate:
+        if self.physics_rate <= 0 or NS_PER_S % self.physics_rate:
             errors.append(f'physics_rate: {self.physics_rate} Hz must divide 1e9 '
                           '(whole nanoseconds per step)')
             return errors
@@ -187,8 +188,8 @@ class Simulator:
         self.config = config
         self.robot_info = robot
         self.scenario: Scenario = make_scenario(config.scenario, config.seed, config.options)
-        self.step_ns = _NS // config.physics_rate
-        self.dt = self.step_ns / _NS
+        self.step_ns = NS_PER_S // config.physics_rate
+        self.dt = self.step_ns / NS_PER_S
         self.steps = 0
         self._every = {name: config.physics_rate // rate for name, rate in config.rates().items()}
         self._rng = np.random.default_rng(config.seed)
@@ -268,7 +269,7 @@ class Simulator:
     @property
     def t(self) -> float:
         """Simulated time, s."""
-        return self.t_ns / _NS
+        return self.t_ns / NS_PER_S
 
     def due(self, output: str) -> bool:
         """Whether ``output`` (a key of :meth:`SimConfig.rates`) is due at the current step."""
@@ -309,7 +310,7 @@ class Simulator:
 
     # ---------------------------------------------------------------------- step
     def _drive_rigs(self, steps: int) -> None:
-        t = steps * self.step_ns / _NS
+        t = steps * self.step_ns / NS_PER_S
         if self.platform is not None:
             self.platform.drive(t, self.dt)
         if self.blocks is not None:
@@ -320,12 +321,12 @@ class Simulator:
         if self.bus is not None:
             served = self.bus.advance(self.t)
             if served:
-                q_now, _, _ = self.robot.joint_states()
+                q, _, _ = self.robot.joint_states()
                 for j in served:
                     self.servos.command(np.array([j]), self._pending[j:j + 1])
                     self._readback_prev[j] = self._readback[j]
                     self._readback_t_prev[j] = self._readback_t[j]
-                    self._readback[j] = q_now[j]
+                    self._readback[j] = q[j]
                     self._readback_t[j] = self.t
         cfg = self.config
         setpoint = self.servos.update(self.dt)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 from pathlib import Path
+import xml.etree.ElementTree as ET
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +27,12 @@ __all__ = ['BlockBody', 'PlatformBody', 'RobotBody', 'World', 'quat_to_matrix']
 FOOT_FRICTION = 0.9
 GROUND_FRICTION = 1.0
 _RIG_FORCE = 1e5
+
+
+def _links_without_inertial(urdf: Path) -> set[str]:
+    root = ET.parse(urdf).getroot()
+    return {link.get('name', '') for link in root.iter('link')
+            if link.find('inertial') is None}
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -76,6 +83,7 @@ class RobotBody:
             msg = f'robot model: URDF has no joint(s) {", ".join(missing)}'
             raise ModelError(msg)
         self.joint_indices = np.array([by_joint[n] for n in JOINT_NAMES], dtype=np.intp)
+        self._joint_list = self.joint_indices.tolist()
         # Every link at or below a leg's tibia joint belongs to that leg's foot contact.
         self.foot_links: list[list[int]] = []
         for i in range(1, N_LEGS + 1):
@@ -99,6 +107,20 @@ class RobotBody:
             for link in links:
                 pb.changeDynamics(body, link, lateralFriction=FOOT_FRICTION,
                                   physicsClientId=client)
+
+    def fix_massless_links(self, names: set[str]) -> None:
+        """Give the links ``names`` (no ``<inertial>`` in the URDF) a negligible mass.
+
+        pybullet's URDF importer gives such links 1 kg and unit inertia; URDF semantics
+        (and the robot's Table 1 mass budget) say they carry no mass.
+        """
+        n = pb.getNumJoints(self.body, physicsClientId=self.client)
+        for j in range(n):
+            info = pb.getJointInfo(self.body, j, physicsClientId=self.client)
+            if info[12].decode() in names:
+                pb.changeDynamics(self.body, j, mass=1e-6,
+                                  localInertiaDiagonal=[1e-12, 1e-12, 1e-12],
+                                  physicsClientId=self.client)
 
     def total_mass(self) -> float:
         """Sum of all link masses, kg."""
@@ -124,10 +146,13 @@ class RobotBody:
 
     def drive(self, setpoint: NDArray[np.float64], rate: NDArray[np.float64],
               torque: float, kp: float, kd: float) -> None:
-        """Position servos: follow ``setpoint`` (rad) and ``rate`` (rad/s), ≤ ``torque`` N·m."""
-        n = len(self.joint_indices)
+        """Joint motors follow ``setpoint`` (rad) at ``rate`` (rad/s) with ≤ ``torque`` N·m.
+
+        ``kp`` and ``kd`` are pybullet's position and velocity gains (dimensionless).
+        """
+        n = len(self._joint_list)
         pb.setJointMotorControlArray(
-            self.body, self.joint_indices.tolist(), pb.POSITION_CONTROL,
+            self.body, self._joint_list, pb.POSITION_CONTROL,
             targetPositions=setpoint.tolist(), targetVelocities=rate.tolist(),
             forces=[torque] * n, positionGains=[kp] * n, velocityGains=[kd] * n,
             physicsClientId=self.client)
@@ -135,8 +160,7 @@ class RobotBody:
     def joint_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                     NDArray[np.float64]]:
         """Positions (rad), velocities (rad/s) and motor torques (N·m), each ``(18,)``."""
-        states = pb.getJointStates(self.body, self.joint_indices.tolist(),
-                                   physicsClientId=self.client)
+        states = pb.getJointStates(self.body, self._joint_list, physicsClientId=self.client)
         q = np.fromiter((s[0] for s in states), np.float64, len(states))
         qd = np.fromiter((s[1] for s in states), np.float64, len(states))
         tau = np.fromiter((s[3] for s in states), np.float64, len(states))
@@ -170,12 +194,9 @@ class RobotBody:
         return np.array([s[4] for s in states])
 
     def foot_bottoms(self) -> NDArray[np.float64]:
-        """Lowest z of each leg's foot-contact links (bounding boxes), m, ``(6,)``."""
-        z = np.empty(N_LEGS)
-        for leg, links in enumerate(self.foot_links):
-            z[leg] = min(pb.getAABB(self.body, link, physicsClientId=self.client)[0][2]
-                         for link in links)
-        return z
+        """Lowest z of each foot-tip link (its bounding box), m, ``(6,)``."""
+        return np.array([pb.getAABB(self.body, link, physicsClientId=self.client)[0][2]
+                         for link in self.tip_links])
 
 
 class PlatformBody:
@@ -242,7 +263,7 @@ class World:
     """
 
     def __init__(self, physics_rate: int, gui: bool = False,
-                 solver_iterations: int = 50) -> None:
+                 solver_iterations: int = 20) -> None:
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self.client < 0:
             msg = 'pybullet: cannot connect (is a GUI available?)'
@@ -324,7 +345,9 @@ class World:
         if body < 0:
             msg = f'robot model: pybullet cannot load {urdf}'
             raise ModelError(msg)
-        return RobotBody(self.client, body)
+        robot = RobotBody(self.client, body)
+        robot.fix_massless_links(_links_without_inertial(Path(urdf)))
+        return robot
 
     def add_platform(self, rig: PlatformRig,
                      pedestal_xy: NDArray[np.float64] | None = None) -> PlatformBody:

@@ -1,0 +1,297 @@
+"""The ``sim`` node: the pybullet simulator on the robot's topics.
+
+Stands in for ``servo_bridge`` and ``imu_driver``: subscribes ``joint_commands`` and
+publishes ``joint_states``, ``imu/data_raw``, ``imu/mag``, ``/clock``, ``sim/ground_truth``,
+``sim/foot_contacts`` and ``/diagnostics``. The simulated time is the node's own step
+count; stepping runs on a steady-clock timer, as fast as possible, paced to the wall clock
+(``real_time``) or held at lockstep stops (``lockstep``).
+"""
+
+from __future__ import annotations
+
+from array import array
+import time
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Quaternion, Vector3
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState, MagneticField
+
+from myrmex_kinematics.params import ParameterConfigError
+from myrmex_sim.errors import CommandError, SimError
+from myrmex_sim.lockstep import LockstepGate
+from myrmex_sim.params import SIM_PARAMS, config_from_params
+from myrmex_sim.robot import JOINT_NAMES, foot_names, load_robot_info
+from myrmex_sim.sim import NS_PER_S, Simulator
+
+__all__ = ['SimNode', 'main']
+
+_THROTTLE = 2.0
+
+
+def _stamp(ns: int) -> Time:
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def _f64(values: Any) -> array:
+    a = array('d')
+    a.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return a
+
+
+def _vec(v: Any) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+class SimNode(Node):
+    """pybullet simulator node (node name ``sim``)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('sim', **kwargs)
+        self._params = SIM_PARAMS.declare(self, on_change=self._on_params)
+        values = self._params.values
+        config = config_from_params(values)
+        robot = load_robot_info(values['urdf_path'] or None)
+        self._sim = Simulator(config, robot)
+        sim = self._sim
+        rate = config.physics_rate
+        self._clock_every = rate // int(values['clock_rate'])
+        self._chunk = rate // max(*config.rates().values(), int(values['clock_rate']))
+        self._gate: LockstepGate | None = None
+        if values['lockstep']:
+            period_ns = round(values['lockstep_period'] * rate) * sim.step_ns
+            self._gate = LockstepGate(period_ns, float(values['lockstep_timeout']))
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_clock = self.create_publisher(ClockMsg, '/clock', reliable)
+        self._pub_joints = self.create_publisher(JointState, 'joint_states', reliable)
+        self._pub_imu = self.create_publisher(Imu, 'imu/data_raw', reliable)
+        self._pub_mag = self.create_publisher(MagneticField, 'imu/mag', reliable)
+        self._pub_truth = self.create_publisher(Odometry, 'sim/ground_truth', reliable)
+        self._pub_contacts = self.create_publisher(JointState, 'sim/foot_contacts', reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.create_subscription(JointState, 'joint_commands', self._on_command, reliable)
+
+        noise = sim.imu_sensor.noise
+        a_var = (noise.accel_sigma() ** 2 + noise.accel_lsb ** 2 / 12) if config.noise else \
+            np.zeros(3)
+        g_var = (noise.gyro_sigma() ** 2 + noise.gyro_lsb ** 2 / 12) if config.noise else 0.0
+        m_var = (noise.mag_noise ** 2 + noise.mag_lsb ** 2 / 12) if config.noise else 0.0
+        self._accel_cov = _f64(np.diag(a_var).reshape(-1))
+        self._gyro_cov = _f64(np.diag([g_var] * 3).reshape(-1))
+        self._mag_cov = _f64(np.diag([m_var] * 3).reshape(-1))
+        self._no_orientation = _f64([-1.0] + [0.0] * 8)
+
+        self.accepted = 0
+        self.rejected = 0
+        self._last_clock_ns = -1
+        self._blocked = False
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wall0 = time.monotonic()
+        self._sim0_ns = 0
+        self._diag_wall = self._wall0
+        self._diag_sim_ns = 0
+        self._rtf = 0.0
+        period = 0.001 if values['real_time'] else 0.0
+        self._step_timer = self.create_timer(period, self._tick, clock=self._steady)
+        if self._gate is not None:
+            watch = min(0.02, self._gate.timeout / 4)
+            self.create_timer(watch, self._watch, clock=self._steady)
+        self.create_timer(1.0, self._diagnose, clock=self._steady)
+        self._publish_samples(initial=True)
+        self._publish_clock()
+        mode = 'lockstep' if self._gate else ('real time' if values['real_time'] else
+                                              'free run')
+        self.get_logger().info(
+            f'scenario {config.scenario}, {rate} Hz physics, {mode}, '
+            f'{"bus emulation, " if config.bus_emulation else ""}'
+            f'{"noisy" if config.noise else "ideal"} sensors, standing at '
+            f'{sim.stand_height:.4f} m')
+
+    # ------------------------------------------------------------------ params
+    def _on_params(self, values: Any) -> None:
+        if self._gate is not None:
+            self._gate.timeout = float(values['lockstep_timeout'])
+        self._wall0 = time.monotonic()
+        self._sim0_ns = self._sim.t_ns
+
+    # ---------------------------------------------------------------- commands
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            self._sim.command(list(msg.name), list(msg.position))
+        except CommandError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'{exc} (command ignored)',
+                                      throttle_duration_sec=_THROTTLE)
+            return
+        self.accepted += 1
+        if self._gate is not None:
+            stamp = msg.header.stamp
+            self._gate.note_command(stamp.sec * NS_PER_S + stamp.nanosec)
+            if self._blocked and not self._gate.blocked(self._sim.t_ns):
+                self._resume()
+
+    # -------------------------------------------------------------------- step
+    def _resume(self) -> None:
+        self._blocked = False
+        self._step_timer.reset()
+
+    def _watch(self) -> None:
+        gate = self._gate
+        if gate is None or not self._blocked:
+            return
+        before = gate.timeouts
+        if gate.may_pass(self._sim.t_ns, time.monotonic()):
+            if gate.timeouts > before:
+                self.get_logger().warning(
+                    f'lockstep: no joint command stamped >= {self._sim.t:.3f} s within '
+                    f'{gate.timeout} s; continuing ({gate.timeouts} timeouts so far)',
+                    throttle_duration_sec=_THROTTLE)
+            self._resume()
+
+    def _tick(self) -> None:
+        sim = self._sim
+        gate = self._gate
+        target = sim.steps + self._chunk - sim.steps % self._chunk
+        if gate is not None:
+            boundary = gate.next_boundary(sim.t_ns) // sim.step_ns
+            target = min(target, boundary)
+        if self._params['real_time']:
+            allowed_ns = self._sim0_ns + (time.monotonic() - self._wall0) \
+                * self._params['real_time_factor'] * NS_PER_S
+            target = min(target, int(allowed_ns // sim.step_ns))
+        while sim.steps < target or (gate is not None and gate.blocked(sim.t_ns)):
+            if gate is not None and not gate.may_pass(sim.t_ns, time.monotonic()):
+                self._publish_clock()
+                self._blocked = True
+                self._step_timer.cancel()
+                return
+            if sim.steps >= target:
+                break
+            sim.step()
+            self._publish_samples()
+            if sim.steps % self._clock_every == 0:
+                self._publish_clock()
+
+    # ---------------------------------------------------------------- publish
+    def _publish_clock(self) -> None:
+        ns = self._sim.t_ns
+        if ns != self._last_clock_ns:
+            self._pub_clock.publish(ClockMsg(clock=_stamp(ns)))
+            self._last_clock_ns = ns
+
+    def _publish_samples(self, initial: bool = False) -> None:
+        sim = self._sim
+        stamp = _stamp(sim.t_ns)
+        if initial or sim.due('joint_state_rate'):
+            js = sim.joint_state()
+            msg = JointState()
+            msg.header.stamp = stamp
+            msg.name = list(JOINT_NAMES)
+            msg.position = _f64(js.position)
+            msg.velocity = _f64(js.velocity)
+            msg.effort = _f64(js.effort)
+            self._pub_joints.publish(msg)
+        if initial or sim.due('imu_rate'):
+            r = sim.imu()
+            imu = Imu()
+            imu.header.stamp = stamp
+            imu.header.frame_id = 'imu_link'
+            imu.orientation_covariance = self._no_orientation
+            imu.angular_velocity = _vec(r.gyro)
+            imu.angular_velocity_covariance = self._gyro_cov
+            imu.linear_acceleration = _vec(r.accel)
+            imu.linear_acceleration_covariance = self._accel_cov
+            self._pub_imu.publish(imu)
+            mag = MagneticField()
+            mag.header.stamp = stamp
+            mag.header.frame_id = 'imu_link'
+            mag.magnetic_field = _vec(r.mag)
+            mag.magnetic_field_covariance = self._mag_cov
+            self._pub_mag.publish(mag)
+        if initial or sim.due('ground_truth_rate'):
+            gt = sim.ground_truth()
+            odom = Odometry()
+            odom.header.stamp = stamp
+            odom.header.frame_id = 'world'
+            odom.child_frame_id = 'base_link'
+            p = odom.pose.pose.position
+            p.x, p.y, p.z = (float(v) for v in gt.position)
+            q = gt.orientation
+            odom.pose.pose.orientation = Quaternion(x=float(q[0]), y=float(q[1]),
+                                                    z=float(q[2]), w=float(q[3]))
+            odom.twist.twist.linear = _vec(gt.linear)
+            odom.twist.twist.angular = _vec(gt.angular)
+            self._pub_truth.publish(odom)
+        if initial or sim.due('contacts_rate'):
+            contacts = sim.contacts()
+            msg = JointState()
+            msg.header.stamp = stamp
+            msg.name = list(foot_names())
+            msg.effort = _f64(contacts.force)
+            self._pub_contacts.publish(msg)
+
+    def _diagnose(self) -> None:
+        sim = self._sim
+        wall = time.monotonic()
+        if wall > self._diag_wall:
+            self._rtf = (sim.t_ns - self._diag_sim_ns) / NS_PER_S / (wall - self._diag_wall)
+        self._diag_wall = wall
+        self._diag_sim_ns = sim.t_ns
+        timeouts = self._gate.timeouts if self._gate is not None else 0
+        status = DiagnosticStatus()
+        status.name = f'{self.get_fully_qualified_name()}: simulator'
+        status.hardware_id = 'myrmex_sim'
+        status.level = DiagnosticStatus.WARN if (timeouts or self.rejected) else \
+            DiagnosticStatus.OK
+        status.message = 'blocked at lockstep stop' if self._blocked else 'running'
+        items = {
+            'scenario': sim.config.scenario,
+            'sim_time': f'{sim.t:.3f}',
+            'steps': str(sim.steps),
+            'real_time_factor': f'{self._rtf:.2f}',
+            'physics_rate': str(sim.config.physics_rate),
+            'lockstep': str(self._gate is not None).lower(),
+            'lockstep_timeouts': str(timeouts),
+            'commands_accepted': str(self.accepted),
+            'commands_rejected': str(self.rejected),
+            'commands_clamped': str(sim.clamped_commands),
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in items.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = _stamp(sim.t_ns)
+        msg.status = [status]
+        self._pub_diag.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Destroy the node and release the physics client."""
+        self._sim.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the ``sim`` node; returns non-zero if it cannot start."""
+    rclpy.init(args=args)
+    try:
+        node = SimNode()
+    except (ParameterConfigError, SimError, ValueError) as exc:
+        rclpy.logging.get_logger('sim').fatal(f'cannot start: {exc}')
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
