@@ -254,3 +254,16 @@ def test_failure_reasons(model: HexapodModel) -> None:
     # unreachable far target: the leg is stretched towards it
     assert res.q[0, 2] == pytest.approx(0.0)
     assert not np.isnan(res.q).any()
+
+
+def test_ik_nearest_batch_prefers_the_reference_branch(model: HexapodModel) -> None:
+    wide = type(model)(**{**model.__dict__, 'q_lower': np.full((6, 3), -4.0),
+                          'q_upper': np.full((6, 3), 4.0)})
+    q = np.broadcast_to(np.array(model.q_stand), (4, 6, 3)).copy()
+    q[1, :, 2] *= -1  # mirrored knee: same feet, other branch
+    q[1, :, 1] = ik(wide, fk(wide, q[1]), knee=-1).q[:, 1]
+    p = fk(wide, q)
+    res = ik_nearest(wide, p, q)
+    assert res.q.shape == (4, 6, 3) and res.success.shape == (4, 6)
+    assert np.allclose(res.q, q, atol=1e-9)
+    assert np.all(res.success)
