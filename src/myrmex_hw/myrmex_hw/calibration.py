@@ -72,7 +72,8 @@ class JointCalibration:
         if not math.isfinite(q):
             msg = f'{self.name}: joint angle {q!r} is not finite'
             raise CalibrationError(msg)
-        tick = round(self.center + self.ticks_per_rad * (self.direction * (q - self.zero) + self.offset))
+        servo = self.direction * (q - self.zero) + self.offset
+        tick = round(self.center + self.ticks_per_rad * servo)
         if not self.tick_min <= tick <= self.tick_max:
             msg = (f'{self.name} (servo {self.servo_id}): {q:.4f} rad is tick {tick}, '
                    f'outside the servo range [{self.tick_min}, {self.tick_max}]')
