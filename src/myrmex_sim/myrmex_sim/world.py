@@ -176,7 +176,10 @@ class RobotBody:
         position = np.asarray(pos)
         orientation = np.asarray(orn)
         angular = np.asarray(ang)
-        linear = np.asarray(lin) + np.cross(angular, position - np.asarray(com_pos))
+        wx, wy, wz = ang
+        rx, ry, rz = (pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2])
+        linear = np.array([lin[0] + wy * rz - wz * ry, lin[1] + wz * rx - wx * rz,
+                           lin[2] + wx * ry - wy * rx])
         return BaseState(position, orientation, quat_to_matrix(orientation), linear, angular)
 
     def foot_forces(self) -> NDArray[np.float64]:

@@ -36,6 +36,7 @@ from myrmex_sim.sim import NS_PER_S, Simulator
 __all__ = ['SimNode', 'main']
 
 _THROTTLE = 2.0
+_BUDGET = 0.002  # s of wall time per stepping callback
 
 
 def _stamp(ns: int) -> Time:
@@ -161,26 +162,28 @@ class SimNode(Node):
     def _tick(self) -> None:
         sim = self._sim
         gate = self._gate
-        target = sim.steps + self._chunk - sim.steps % self._chunk
-        if gate is not None:
-            boundary = gate.next_boundary(sim.t_ns) // sim.step_ns
-            target = min(target, boundary)
+        # Step for up to _BUDGET of wall time (whole output periods), then let the executor
+        # deliver commands; in lockstep the stops also end the callback.
+        deadline = time.monotonic() + _BUDGET
+        limit = None
         if self._params['real_time']:
             allowed_ns = self._sim0_ns + (time.monotonic() - self._wall0) \
                 * self._params['real_time_factor'] * NS_PER_S
-            target = min(target, int(allowed_ns // sim.step_ns))
-        while sim.steps < target or (gate is not None and gate.blocked(sim.t_ns)):
+            limit = int(allowed_ns // sim.step_ns)
+        while self.context.ok():
             if gate is not None and not gate.may_pass(sim.t_ns, time.monotonic()):
                 self._publish_clock()
                 self._blocked = True
                 self._step_timer.cancel()
                 return
-            if sim.steps >= target:
-                break
+            if limit is not None and sim.steps >= limit:
+                return
             sim.step()
             self._publish_samples()
             if sim.steps % self._clock_every == 0:
                 self._publish_clock()
+            if sim.steps % self._chunk == 0 and time.monotonic() >= deadline:
+                return
 
     # ---------------------------------------------------------------- publish
     def _publish_clock(self) -> None:
