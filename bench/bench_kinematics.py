@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'myrmex_kin
 
 import myrmex_kinematics as mk
 from myrmex_kinematics.reference import fk_reference, ik_reference
+from myrmex_kinematics.reference import jacobian_reference as _jac_ref
 
 
 def _median_us(fn, repeats: int = 2000, inner: int = 10) -> float:  # type: ignore[no-untyped-def]
@@ -55,6 +56,25 @@ def _startup() -> tuple[float, float]:
     return a, b
 
 
+def _literal_step(model: mk.HexapodModel, q: np.ndarray, mask: np.ndarray, v: np.ndarray,
+                  w: np.ndarray) -> np.ndarray:
+    """Eq. (22) literally: 18x18 block-diagonal J_b, J_x1 (3k x 6), one dense solve."""
+    legs = np.flatnonzero(mask)
+    p = fk_reference(model, q)[legs]
+    jac = _jac_ref(model, q)[legs]
+    k = len(legs)
+    j_b = np.zeros((3 * k, 3 * k))
+    j_x1 = np.zeros((3 * k, 6))
+    for n in range(k):
+        j_b[3 * n:3 * n + 3, 3 * n:3 * n + 3] = jac[n]
+        j_x1[3 * n:3 * n + 3, :3] = np.eye(3)
+        j_x1[3 * n:3 * n + 3, 3:] = -mk.skew(p[n])
+    qdot = np.linalg.solve(j_b, -j_x1 @ np.concatenate([v, w]))
+    out = np.zeros((6, 3))
+    out[legs] = qdot.reshape(k, 3)
+    return out
+
+
 def main() -> int:
     """Run the benchmarks and print the figures."""
     model = mk.load_model()
@@ -65,12 +85,16 @@ def main() -> int:
     fast = _median_us(lambda: mk.stance_joint_rates(model, q, mask, v, w, 'exact'))
     ref = _median_us(lambda: mk.stance_joint_rates_reference(model, q, mask, v, w, 'exact'),
                      repeats=500)
+    lit = _median_us(lambda: _literal_step(model, q, mask, v, w), repeats=300)
+    assert np.allclose(_literal_step(model, q, mask, v, w),
+                       mk.stance_joint_rates(model, q, mask, v, w), atol=1e-9)
     out = sys.stdout
     out.write(f'fast path (numba): {mk.fast_path_available()}\n')
     out.write('whole-body step, 6 stance legs (FK + Jacobians + solve), median per call:\n')
     out.write(f'  stance_joint_rates            {fast:8.2f} us\n')
     out.write(f'  vectorised numpy reference    {ref:8.2f} us\n')
     out.write(f'  speed-up                      {ref / fast:8.1f} x\n')
+    out.write(f'  eq. (22) literally (18x18)    {lit:8.2f} us  ({lit / fast:.1f} x slower)\n')
 
     n = 100_000
     rng = np.random.default_rng(0)

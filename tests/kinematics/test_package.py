@@ -47,3 +47,8 @@ def test_pure_numpy_fallback_gives_the_same_results() -> None:
     r = myrmex_kinematics.stance_joint_rates(m, m.q_stand + 0.1, [True] * 6, [0.01, 0, 0],
                                              [0, 0.1, 0.2])
     assert abs(float(total) - float(np.sum(r))) < 1e-9
+
+
+def test_warm_up_loads_the_kernels(model: myrmex_kinematics.HexapodModel) -> None:
+    assert myrmex_kinematics.warm_up(model) is True
+    assert myrmex_kinematics.fast_path_available()

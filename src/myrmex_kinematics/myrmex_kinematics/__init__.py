@@ -16,7 +16,8 @@ Conventions
 Public API
     Model: :class:`HexapodModel`, :func:`load_model`, :class:`LegId`, :data:`JOINT_NAMES`.
     Legs: :func:`fk`, :func:`jacobian`, :func:`ik` (:class:`IKResult`), :func:`ik_all_branches`,
-    :func:`ik_nearest`, :func:`foot_rotation`, :func:`jacobian_determinant`.
+    :func:`ik_nearest`, :func:`foot_rotation`, :func:`jacobian_determinant`;
+    :func:`warm_up` loads the compiled kernels (call it in a node constructor).
     Attitude: :func:`rotation_from_rpy`, :func:`rpy_from_rotation`,
     :func:`rotation_from_paper_angles`, :func:`paper_angles_from_rotation`,
     :func:`paper_euler_rates`, :func:`omega_from_paper_euler_rates`, :func:`base_from_paper`,
@@ -53,6 +54,7 @@ from .leg import (
     ik_nearest,
     jacobian,
     jacobian_determinant,
+    warm_up,
 )
 from .model import (
     JOINT_NAMES,
@@ -120,4 +122,5 @@ __all__ = [
     'stance_joint_rates_reference',
     'stance_step',
     'support_polygon',
+    'warm_up',
 ]

@@ -86,7 +86,7 @@ def stance_joint_rates(
 
     A leg with |det J| < 1e-12 m^3 is solved by damped least squares (lambda = 1 mm).
     """
-    qa = np.ascontiguousarray(q, dtype=np.float64)
+    qa = np.require(q, np.float64, ['C', 'W'])
     if qa.shape != (6, 3):
         msg = f'q: expected shape (6, 3), got {qa.shape}'
         raise ShapeError(msg)
