@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 import myrmex_kinematics as mk
 
-__all__ = ['fk', 'ik', 'stance_joint_rates']
+__all__ = ['fk', 'ik', 'stance_joint_rates', 'stance_step']
 
 FloatArray = NDArray[np.float64]
 
@@ -36,3 +36,10 @@ def stance_joint_rates(model: Any, q: FloatArray, stance: NDArray[np.bool_], v_b
     """
     return mk.stance_joint_rates(model, q, stance, v_base, w_base,
                                  'paper' if form == 'paper' else 'exact')
+
+
+def stance_step(model: Any, q: FloatArray, stance: NDArray[np.bool_], v_base: FloatArray,
+                w_base: FloatArray, dt: float, form: str) -> FloatArray:
+    """Joint angles (6, 3) rad after moving the body at (v_base, w_base) for dt s (RK4)."""
+    return mk.stance_step(model, q, stance, v_base, w_base, dt,
+                          'paper' if form == 'paper' else 'exact')

@@ -12,8 +12,8 @@ state (the last joint command) and the exact input samples handed in::
          gait/swing_targets (a leg is in stance iff none of its joints is in the latest targets).
     WBK  stance legs: body twist = gait/body_twist (translation, yaw) + attitude correction
          (roll, pitch) + height correction, mapped to joint motion by the whole-body kinematics
-         (``wbk_form``: ``paper`` and ``exact`` rate laws integrated over one period with the
-         midpoint rule, or
+         (``wbk_form``: ``paper`` and ``exact`` rate laws integrated over one period with one
+         RK4 step, or
          ``position``: stance feet held fixed in the world, joint angles from the leg IK).
     LTP  swing legs: joint targets of gait/swing_targets, clamped to the joint limits.
     WTL / WSL  the command: all 18 joints, positions and velocities.
@@ -418,18 +418,11 @@ class PostureCore:
             q_out = q.copy()
             q_out[stance] = q_new[stance]
         else:
-            # Midpoint (RK2) integration of the rate law over the period: the Euler step's
-            # error (about 0.07 mm per tick at 0.06 m/s and 75 ms) would drift the feet.
-            qdot = _kin.stance_joint_rates(self.model, q, stance, v, w, form)
-            if not np.all(np.isfinite(qdot[stance])):
+            # One RK4 step of the rate law over the period (myrmex_kinematics.stance_step):
+            # an Euler step would drift the feet by about 0.07 mm per tick at 0.06 m/s.
+            q_out = _kin.stance_step(self.model, q, stance, v, w, dt, form)
+            if not np.all(np.isfinite(q_out[stance])):
                 return q, False
-            q_mid = q.copy()
-            q_mid[stance] = q[stance] + qdot[stance] * (0.5 * dt)
-            qdot = _kin.stance_joint_rates(self.model, q_mid, stance, v, w, form)
-            if not np.all(np.isfinite(qdot[stance])):
-                return q, False
-            q_out = q.copy()
-            q_out[stance] = q[stance] + qdot[stance] * dt
             ok = True
         ok = ok and bool(np.all(self._within_limits(q_out, stance)))
         return q_out, ok
@@ -475,6 +468,13 @@ class PostureCore:
         else:
             swing = state.swing_mask.copy()
         stance = ~swing
+        # Touchdown: a leg that was in swing and is now in stance starts its stance from where
+        # it is (the terrain may have stopped it early), not from its last swing target.
+        touchdown = stance & state.swing_mask
+        if q_prev is not None and js_ok and inputs.joint_states is not None and touchdown.any():
+            q_prev = q_prev.copy()
+            q_prev[touchdown] = np.asarray(inputs.joint_states.q, dtype=float).reshape(6, 3)[
+                touchdown]
 
         roll = inputs.imu.roll if inputs.imu is not None else 0.0
         pitch = inputs.imu.pitch if inputs.imu is not None else 0.0

@@ -95,7 +95,7 @@ def _plan(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]
                 schedule = spec.held_swing((2, 4, 6), _stand_angles())
                 run = replace(run, schedule=schedule, gait=False)
                 hold = schedule(0.0)
-        elif exp.kind == 'walk':
+        elif exp.kind == 'walk' and run.scenario != 'flat':
             terrain = _scenario(run).terrain
             x_end = terrain.extent[1] if terrain.extent else 1.0
             params['extent'] = terrain.extent

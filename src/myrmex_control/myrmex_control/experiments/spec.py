@@ -139,10 +139,16 @@ def trajectory_reference(t: float) -> tuple[float, float]:
     return roll, pitch
 
 
-def still(cmd_vel: bool = True) -> Schedule:
-    """A schedule that keeps the robot standing (zero cmd_vel), references level."""
+def still(gait: bool = False) -> Schedule:
+    """Keep the robot standing on six legs, references level.
+
+    With ``gait`` the planner is told to stand (zero cmd_vel); without, the driver publishes
+    the planner's topics itself (no swing legs, zero body twist).
+    """
     def schedule(t: float) -> Setpoint:
-        return Setpoint(cmd_vel=(0.0, 0.0, 0.0) if cmd_vel else None)
+        if gait:
+            return Setpoint(cmd_vel=(0.0, 0.0, 0.0))
+        return Setpoint(swing_targets={}, body_twist=(0.0,) * 6)
     return schedule
 
 
@@ -165,7 +171,8 @@ def held_swing(legs: tuple[int, ...], angles: Mapping[str, float]) -> Schedule:
 
 def _trajectory(t: float) -> Setpoint:
     roll, pitch = trajectory_reference(t)
-    return Setpoint(cmd_vel=(0.0, 0.0, 0.0), body_pose=(math.nan, roll, pitch))
+    return Setpoint(body_pose=(math.nan, roll, pitch), swing_targets={},
+                    body_twist=(0.0,) * 6)
 
 
 NO_CONTROL = {'posture_controller': {'attitude_control': False}}
@@ -191,21 +198,24 @@ _register(Experiment(
     'steps'))
 _register(Experiment(
     'trajectory', 'Fig. 9', 'pitch and roll reference trajectories, six stance legs',
-    (Run('trajectory', 'flat', 22.0, _trajectory),), 'trajectory'))
+    (Run('trajectory', 'flat', 22.0, _trajectory, gait=False),), 'trajectory'))
 _register(Experiment(
     'platform_six', 'Fig. 10(a)', 'tilting platform +-20 deg alpha / +-10 deg beta, six legs',
-    (Run('platform_six', 'platform6', 0.0, still()),), 'platform', {'legs': 6}))
+    (Run('platform_six', 'platform6', 0.0, still(), gait=False),), 'platform', {'legs': 6}))
 _register(Experiment(
     'platform_three', 'Fig. 10(b)', 'tilting platform, three stance legs (1, 3, 5)',
-    (Run('platform_three', 'platform3', 0.0, still(False), gait=False),), 'platform',
+    (Run('platform_three', 'platform3', 0.0, still(), gait=False),), 'platform',
     {'legs': 3}))
 _register(Experiment(
     'blocks', 'Fig. 11', 'blocks d1-d7 inserted and removed under single legs',
-    (Run('blocks', 'blocks', 0.0, still()),), 'blocks'))
+    (Run('blocks', 'blocks', 0.0, still(), gait=False),), 'blocks'))
 for _t in 'abcd':
     _register(Experiment(
         f'terrain_{_t}', 'Fig. 14', f'walking at 0.06 m/s over terrain {_t.upper()} of Table 2, '
         'with and without posture control', _walk_runs(f'table2_{_t.upper()}', 0.0), 'walk'))
+_register(Experiment(
+    'walk_flat', 'Sec. VI-A', 'walking 0.5 m on flat ground at 0.06 m/s with posture control',
+    (Run('control', 'flat', 0.5 / WALK_SPEED, walk()),), 'walk'))
 _register(Experiment(
     'demo', 'Fig. 14(A)', 'walking over terrain A with posture control (make demo)',
     (Run('control', 'table2_A', 0.0, walk()),), 'walk'))
