@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
@@ -99,3 +101,26 @@ def test_nominal_stance_margins(model: HexapodModel) -> None:
                               [0.0, 0.0, 0.0])
     assert six.s_m == pytest.approx(0.1901)
     assert tripod.s_m > 0.09
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+       st.lists(st.floats(-0.03, 0.03), min_size=2, max_size=2))
+def test_margins_do_not_depend_on_the_frame(yaw: float, dx: float, dy: float,
+                                            cog_xy: list[float]) -> None:
+    """Turning and shifting feet, CoG and heading together about the vertical changes nothing."""
+    feet = np.array([[0.23, -0.19, -0.1], [0.0, -0.2, -0.12], [-0.23, -0.19, -0.09],
+                     [0.22, 0.19, -0.1], [0.0, 0.2, -0.1], [-0.23, 0.18, -0.11]])
+    cog = np.array([*cog_xy, 0.0])
+    mask = [True, False, True, True, True, False]
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    shift = np.array([dx, dy, 0.05])
+    a = stability_margin(feet, mask, cog)
+    b = stability_margin(feet @ rot.T + shift, mask, rot @ cog + shift, heading=rot[:, 0])
+    assert a.stable == b.stable
+    assert a.s_m == pytest.approx(b.s_m, abs=1e-12)
+    assert a.s_l == pytest.approx(b.s_l, abs=1e-12)
+    assert a.nesm == pytest.approx(b.nesm, abs=1e-12)
+    dists = np.linalg.norm((feet - cog)[np.array(mask)][:, :2], axis=-1)
+    assert a.s_m <= dists.min() + 1e-12
