@@ -44,6 +44,14 @@ FloatArray = NDArray[np.float64]
 Form = Literal['exact', 'paper']
 
 
+def _writeable_c(x: ArrayLike) -> FloatArray:
+    """float64, C-contiguous, writeable (one kernel specialisation); copies only if needed."""
+    if (isinstance(x, np.ndarray) and x.dtype == np.float64 and x.flags.c_contiguous
+            and x.flags.writeable):
+        return x
+    return np.array(x, dtype=np.float64, order='C')
+
+
 def _mask(stance_mask: ArrayLike) -> NDArray[np.bool_]:
     m = np.asarray(stance_mask, dtype=bool)
     if m.shape != (6,):
@@ -86,7 +94,7 @@ def stance_joint_rates(
 
     A leg with |det J| < 1e-12 m^3 is solved by damped least squares (lambda = 1 mm).
     """
-    qa = np.require(q, np.float64, ['C', 'W'])
+    qa = _writeable_c(q)
     if qa.shape != (6, 3):
         msg = f'q: expected shape (6, 3), got {qa.shape}'
         raise ShapeError(msg)
