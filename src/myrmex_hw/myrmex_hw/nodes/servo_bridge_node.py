@@ -41,8 +41,11 @@ PARAMS = ParamTable([
               'Dynamixel 1000000)', range=(0, 10_000_000), read_only=True),
     ParamSpec('calibration_file', '', 'servo calibration YAML; empty = the package default',
               read_only=True),
-    ParamSpec('robot_description_file', '', 'robot description YAML for the joint limits; '
-              'empty = myrmex_kinematics default', read_only=True),
+    ParamSpec('robot_description_file', '', 'robot description YAML (joint limits, servo '
+              'zero offsets, servo speed); empty = myrmex_kinematics default', read_only=True),
+    ParamSpec('read_margin', 0.0, 'seconds a read waits beyond the wire time before the '
+              'servos count as silent; 0 = protocol default (HMI 0.05, Dynamixel 0.003)',
+              range=(0.0, 1.0), read_only=True),
     ParamSpec('hmi_read_mode', 'set_position_reply', 'HMI: read positions from the '
               'set-position reply (1 frame/servo) or with a separate 0xE9 frame (2 frames)',
               choices=('set_position_reply', 'separate'), read_only=True),
@@ -151,9 +154,11 @@ class ServoBridgeNode(LifecycleNode):
             high = max(j.tick_max for j in cal) + 50
             return SerialHmiBus(SerialTransport(p['port'], baud, stopbits=2), cal.ids,
                                 hmi.ReadMode(p['hmi_read_mode']), p['hmi_speed'],
-                                plausible=(max(1, low), high))
+                                plausible=(max(1, low), high),
+                                margin=p['read_margin'] or 0.05)
         return SerialDynamixelBus(SerialTransport(p['port'], baud, stopbits=1), cal.ids,
-                                  fast_read=p['dynamixel_fast_read'], echo=echo)
+                                  fast_read=p['dynamixel_fast_read'], echo=echo,
+                                  margin=p['read_margin'] or 0.003)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         assert self.bus is not None and self.calibration is not None and self.gate is not None
