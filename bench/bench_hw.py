@@ -26,6 +26,7 @@ from myrmex_hw.bus import SerialDynamixelBus, SerialHmiBus  # noqa: E402
 from myrmex_hw.transport import SerialTransport  # noqa: E402
 
 IDS = list(range(1, 19))
+OUT = sys.stdout
 CASES = [
     # name, protocol, baud, bus factory options, cycles, target (ms)
     ('HMI 19200 8N2, 1 frame/servo', 'hmi', 19200, {}, 40, 80.0),
@@ -79,15 +80,16 @@ def run_case(name, protocol, baud, opts, cycles, target, tmp: Path) -> None:
     p95 = sorted(durations)[int(0.95 * len(durations)) - 1] * 1e3
     verdict = '' if target is None else ('  PASS' if med <= target else '  FAIL')
     goal = f'{target:6.1f}' if target is not None else '     -'
-    print(f'{name:48s} {limit:8.2f} {goal} {med:8.2f} {p95:8.2f} {max(durations) * 1e3:8.2f} '
-          f'{med / limit:6.3f} {failures:5d}{verdict}')
+    OUT.write(f'{name:48s} {limit:8.2f} {goal} {med:8.2f} {p95:8.2f} {max(durations) * 1e3:8.2f} '
+              f'{med / limit:6.3f} {failures:5d}{verdict}\n')
 
 
 def main() -> None:
-    print('full bus cycle: 18 goal writes + 18 position reads, emulators on ptys with wire '
-          'timing')
-    print(f'{"case":48s} {"limit ms":>8s} {"target":>6s} {"median":>8s} {"p95":>8s} '
-          f'{"max":>8s} {"ratio":>6s} {"fails":>5s}')
+    OUT.write('full bus cycle: 18 goal writes + 18 position reads, emulators on ptys with '
+              'wire timing\n')
+    OUT.write(f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs\n')
+    OUT.write(f'{"case":48s} {"limit ms":>8s} {"target":>6s} {"median":>8s} {"p95":>8s} '
+              f'{"max":>8s} {"ratio":>6s} {"fails":>5s}\n')
     with tempfile.TemporaryDirectory() as tmp:
         for case in CASES:
             run_case(*case, Path(tmp))
