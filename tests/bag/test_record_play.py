@@ -133,11 +133,12 @@ def test_recorder_closes_the_bag_on_sigint_with_offered_qos_and_hash(
 
     bag = tmp_path / 'clean'
     node = rclpy_context.node('clean_talker')
-    latched = node.create_publisher(
-        String, '/robot_description', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    latched = node.create_publisher(String, '/robot_description', QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     latched.publish(String(data='<robot name="myrmex"/>'))
     pub = node.create_publisher(JointState, '/joint_states', 10)
-    recorder = bag_cli('record', '--all', '-o', str(bag), '--exclude', '^/(rosout|parameter_events)$')
+    recorder = bag_cli('record', '--all', '-o', str(bag),
+                       '--exclude', '^/(rosout|parameter_events)$')
     assert rclpy_context.spin_until(lambda: pub.get_subscription_count() > 0
                                     and latched.get_subscription_count() > 0, 30.0)
     for i in range(50):
@@ -199,9 +200,8 @@ def test_replay_keeps_the_recorded_intervals(rclpy_context: Any, bag_cli: Any,
     errors = [abs((b - a) - (d - c)) for a, b, c, d in
               zip(received, received[1:], recorded, recorded[1:], strict=False)]
     median = statistics.median(errors)
-    print(f'replay interval error: median {median / 1e6:.3f} ms, '
-          f'p90 {sorted(errors)[int(0.9 * len(errors))] / 1e6:.3f} ms')
-    assert median < 1_000_000
+    p90 = sorted(errors)[int(0.9 * len(errors))]
+    assert median < 1_000_000, f'median {median / 1e6:.3f} ms, p90 {p90 / 1e6:.3f} ms'
 
 
 def test_play_selection_remap_offset_rate_and_clock(rclpy_context: Any, bag_cli: Any,
@@ -210,14 +210,13 @@ def test_play_selection_remap_offset_rate_and_clock(rclpy_context: Any, bag_cli:
     recorded = write_timing_bag(bag)
     node = rclpy_context.node('options_listener')
     got: dict[str, list[Any]] = {'renamed': [], 'original': [], 'clock': [], 'desc': []}
-    node.create_subscription(JointState, '/robot1/joint_states',
-                             lambda m: got['renamed'].append(m), QoSProfile(depth=200))
-    node.create_subscription(JointState, '/joint_states',
-                             lambda m: got['original'].append(m), QoSProfile(depth=200))
-    node.create_subscription(String, '/robot_description',
-                             lambda m: got['desc'].append(m), QoSProfile(depth=200))
-    node.create_subscription(Clock, '/clock', lambda m: got['clock'].append(m),
-                             QoSProfile(depth=500))
+    node.create_subscription(JointState, '/robot1/joint_states', got['renamed'].append,
+                             QoSProfile(depth=200))
+    node.create_subscription(JointState, '/joint_states', got['original'].append,
+                             QoSProfile(depth=200))
+    node.create_subscription(String, '/robot_description', got['desc'].append,
+                             QoSProfile(depth=200))
+    node.create_subscription(Clock, '/clock', got['clock'].append, QoSProfile(depth=500))
     offset_s = 0.5
     start = recorded[0] + int(offset_s * 1e9)
     expected = [i for i, t in enumerate(recorded) if t >= start]

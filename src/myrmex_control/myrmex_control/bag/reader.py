@@ -181,9 +181,10 @@ class BagReader:
         scan = scan_file(path)
         ordered = sorted(scan.messages, key=lambda m: m.log_time)
         for message in ordered:
-            channel = scan.channels.get(message.channel_id)
-            if channel is None or (wanted is not None and channel.topic not in wanted):
+            found = scan.channels.get(message.channel_id)
+            if found is None or (wanted is not None and found.topic not in wanted):
                 continue
+            channel = found
             if start_ns is not None and message.log_time < start_ns:
                 continue
             if stop_ns is not None and message.log_time >= stop_ns:

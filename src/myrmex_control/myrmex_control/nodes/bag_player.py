@@ -19,6 +19,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import try_shutdown
 
 from myrmex_control.bag.errors import BagError
 from myrmex_control.bag.metadata import TopicInfo
@@ -174,7 +175,7 @@ def main(args: list[str] | None = None) -> int:
         node = BagPlayer()
     except (ParameterConfigError, BagError) as exc:
         rclpy.logging.get_logger('bag_player').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     try:
         rclpy.spin(node)
@@ -182,7 +183,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

@@ -18,7 +18,8 @@ import time
 from typing import Any
 
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
@@ -27,6 +28,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.utilities import try_shutdown
 
 from myrmex_control.bag.errors import BagError
 from myrmex_control.bag.qos import QosDict, make_profile
@@ -168,7 +170,7 @@ class BagRecorder(Node):
 
         depth = int(self.params['depth'])
         self._subs[topic] = self.create_subscription(
-            cls, topic, callback, _request_qos(offers, depth), raw=True)
+            cls, topic, callback, _request_qos(offers, depth), raw=True)  # type: ignore[arg-type]
         self.get_logger().info(f'subscribed to {topic} [{type_name}]')
 
     def _flush(self) -> None:
@@ -193,7 +195,7 @@ def main(args: list[str] | None = None) -> int:
         node = BagRecorder()
     except (ParameterConfigError, BagError) as exc:
         rclpy.logging.get_logger('bag_recorder').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     try:
         rclpy.spin(node)
@@ -201,7 +203,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

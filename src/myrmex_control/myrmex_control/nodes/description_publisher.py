@@ -17,6 +17,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
@@ -85,7 +86,7 @@ def main(args: list[str] | None = None) -> int:
         node = DescriptionPublisher()
     except ParameterConfigError as exc:
         rclpy.logging.get_logger('description_publisher').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     try:
         rclpy.spin(node)
@@ -93,7 +94,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

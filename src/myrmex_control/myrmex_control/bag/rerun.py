@@ -1,0 +1,297 @@
+"""Offline re-run: the posture controller core over a bag's inputs, compared with its commands.
+
+The ``posture_controller`` node publishes, per tick, ``posture/tick_inputs`` (format in
+:mod:`myrmex_control.posture`): the tick time and the header stamp of every input sample the
+tick used. For each recorded tick this module finds those exact messages in the bag, turns
+them into core inputs the way the node does, runs :meth:`PostureCore.tick` with the state
+carried from the previous tick, and compares the command with the ``joint_commands`` message
+stamped with that tick time (positions and velocities). No DDS, no clock: the same code on
+the same bag gives the same commands, to ``tolerance`` (1e-9 rad by default).
+
+Parameters come from the table defaults, then every ``/parameter_events`` entry of the
+controller node found in the bag, applied in order of the controller's send times (so runtime
+gain changes are replayed exactly between the ticks they fell between), then ``overrides``.
+If the bag starts after the controller did, the state is seeded from the last recorded
+command before the first recorded tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+from myrmex_control.posture import (
+    INPUT_KEYS,
+    JOINT_NAMES,
+    BodyPoseRef,
+    BodyTwist,
+    ImuAttitude,
+    JointSample,
+    PostureCore,
+    PostureInputs,
+    PostureState,
+    SwingTargets,
+    quat_to_roll_pitch,
+)
+from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_kinematics import load_model
+
+from .decode import decoder, stamp_ns
+from .errors import BagError
+from .reader import BagReader
+
+__all__ = ['RerunReport', 'rerun_bag']
+
+_KEYS_TOPICS = {
+    'imu': 'imu/data',
+    'joint_states': 'joint_states',
+    'swing_targets': 'gait/swing_targets',
+    'body_twist': 'gait/body_twist',
+    'body_pose': 'body_pose',
+}
+
+
+@dataclass
+class RerunReport:
+    """Outcome of :func:`rerun_bag`.
+
+    Attributes:
+        ticks: tick records found in the bag.
+        compared: ticks whose command was compared with a recorded ``joint_commands``.
+        max_error: largest |difference| of a position (rad) or velocity (rad/s).
+        mismatches: ``(tick_ns, error)`` of the ticks beyond the tolerance (first 20).
+        missing_inputs: ``(tick_ns, key)`` of inputs named by a tick but absent from the bag.
+        commands_not_recorded: ticks that produced a command the bag does not hold.
+        seeded: the state was seeded from a recorded command (bag started mid-run).
+        parameter_events: parameter changes of the controller replayed from the bag.
+        tolerance: the comparison tolerance.
+    """
+
+    ticks: int = 0
+    compared: int = 0
+    max_error: float = 0.0
+    mismatches: list[tuple[int, float]] = field(default_factory=list)
+    missing_inputs: list[tuple[int, str]] = field(default_factory=list)
+    commands_not_recorded: int = 0
+    seeded: bool = False
+    parameter_events: int = 0
+    tolerance: float = 1e-9
+
+    @property
+    def passed(self) -> bool:
+        """Every compared tick within tolerance, at least one compared, no input missing."""
+        return (self.compared > 0 and self.max_error <= self.tolerance
+                and not self.mismatches and not self.missing_inputs)
+
+    def summary(self) -> str:
+        """A few lines for people."""
+        lines = [
+            f'ticks in bag: {self.ticks}, commands compared: {self.compared}, '
+            f'max |error|: {self.max_error:.3g} (tolerance {self.tolerance:g})',
+            f'parameter changes replayed: {self.parameter_events}; '
+            f'state {"seeded from the recorded command" if self.seeded else "from start"}',
+        ]
+        if self.commands_not_recorded:
+            lines.append(f'ticks whose command is not in the bag: {self.commands_not_recorded}')
+        for tick, key in self.missing_inputs[:5]:
+            lines.append(f'tick {tick}: input {key} named but not in the bag')
+        for tick, err in self.mismatches[:5]:
+            lines.append(f'tick {tick}: |error| {err:.3g}')
+        lines.append('PASS' if self.passed else 'FAIL')
+        return '\n'.join(lines)
+
+
+def _topic(namespace: str, name: str) -> str:
+    ns = namespace.strip('/')
+    return f'/{ns}/{name}' if ns else f'/{name}'
+
+
+def _stamp_s(msg: Any) -> float:
+    # As the node converts header stamps (posture_node._stamp_s).
+    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+
+
+def _parameter_value(value: Any) -> Any:
+    kinds = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+             5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+             8: 'double_array_value', 9: 'string_array_value'}
+    attr = kinds.get(int(value.type))
+    if attr is None:
+        return None
+    out = getattr(value, attr)
+    return list(out) if isinstance(out, list | tuple) else out
+
+
+class _Inputs:
+    """Input samples of the bag, by input key and header stamp (ns), in recording order."""
+
+    def __init__(self) -> None:
+        self.by_stamp: dict[str, dict[int, list[tuple[int, Any]]]] = {
+            k: {} for k in _KEYS_TOPICS}
+
+    def add(self, key: str, stamp: int, log_time: int, sample: Any) -> None:
+        self.by_stamp[key].setdefault(stamp, []).append((log_time, sample))
+
+    def find(self, key: str, stamp: int, before_ns: int) -> Any:
+        candidates = self.by_stamp[key].get(stamp, [])
+        usable = [s for t, s in candidates if t <= before_ns] or [s for _, s in candidates]
+        return usable[-1] if usable else None
+
+
+def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespace: str = '',
+              overrides: Mapping[str, Any] | None = None, model: Any = None) -> RerunReport:
+    """Re-run the posture controller core over ``bag_dir`` and compare its commands.
+
+    Args:
+        bag_dir: a bag recorded with the controller's inputs, ``posture/tick_inputs`` and
+            ``joint_commands``.
+        tolerance: max allowed |difference| (rad, rad/s).
+        namespace: namespace of the robot in the bag (``''`` for the root).
+        overrides: parameter values applied on top of the bag's parameter events.
+        model: robot model; default ``myrmex_kinematics.load_model()``.
+
+    Raises:
+        BagError: the bag has no ``posture/tick_inputs``.
+    """
+    reader = BagReader(bag_dir)
+    topics = reader.topics
+    tick_topic = _topic(namespace, 'posture/tick_inputs')
+    cmd_topic = _topic(namespace, 'joint_commands')
+    if tick_topic not in topics:
+        msg = f"{bag_dir}: no {tick_topic} (record it with the controller's inputs)"
+        raise BagError(msg)
+    input_topics = {_topic(namespace, t): k for k, t in _KEYS_TOPICS.items()}
+    node_name = _topic(namespace, 'posture_controller')
+    wanted = [t for t in [tick_topic, cmd_topic, '/parameter_events', *input_topics]
+              if t in topics]
+
+    js_positions = np.full(18, math.nan)
+    inputs = _Inputs()
+    commands: dict[int, Any] = {}
+    ticks: list[tuple[int, int, Any]] = []
+    events: list[tuple[int, dict[str, Any]]] = []
+    for message in reader.messages(wanted):
+        decoded = decoder(topics[message.topic].type)(message.data)
+        if message.topic == tick_topic:
+            ticks.append((message.log_time_ns, message.publish_time_ns, decoded))
+        elif message.topic == cmd_topic:
+            stamp = stamp_ns(decoded)
+            assert stamp is not None
+            commands[stamp] = decoded
+        elif message.topic == '/parameter_events':
+            if decoded.node == node_name:
+                changes = {p.name: _parameter_value(p.value)
+                           for p in [*decoded.new_parameters, *decoded.changed_parameters]}
+                # Ordered against ticks by the controller's own send times: two topics of
+                # one process may arrive at the recorder in either order.
+                events.append((message.publish_time_ns, changes))
+        else:
+            key = input_topics[message.topic]
+            stamp = stamp_ns(decoded)
+            assert stamp is not None
+            sample = _convert(key, decoded, js_positions)
+            if sample is not None:
+                inputs.add(key, stamp, message.log_time_ns, sample)
+
+    report = RerunReport(ticks=len(ticks), tolerance=tolerance,
+                         parameter_events=sum(len(c) for _, c in events))
+    robot = model if model is not None else load_model()
+    values: dict[str, Any] = dict(TABLE.defaults())
+    event_index = 0
+
+    events.sort(key=lambda e: e[0])
+
+    def config_at(publish_time: int) -> Any:
+        nonlocal event_index
+        while event_index < len(events) and events[event_index][0] <= publish_time:
+            values.update({k: v for k, v in events[event_index][1].items() if k in values})
+            event_index += 1
+        merged = dict(values)
+        merged.update(overrides or {})
+        return config_from_params(merged)
+
+    state = PostureState()
+    if ticks:
+        first_tick = int(ticks[0][2].message)
+        earlier = [s for s in commands if s < first_tick]
+        if earlier:
+            last = commands[max(earlier)]
+            state = PostureState(q_cmd=np.array(last.position, dtype=float).reshape(6, 3))
+            report.seeded = True
+    core = None
+    core_config = None
+    for log_time, publish_time, record in ticks:
+        tick_ns = int(record.message)
+        stamps = {kv.key: kv.value for kv in record.values}
+        config = config_at(publish_time)
+        if core is None or config != core_config:
+            core, core_config = PostureCore(robot, config), config
+        used: dict[str, Any] = {}
+        for key in INPUT_KEYS:
+            value = stamps.get(key, 'none')
+            if value == 'none':
+                used[key] = None
+                continue
+            sample = inputs.find(key, int(value), log_time)
+            if sample is None:
+                report.missing_inputs.append((tick_ns, key))
+            used[key] = sample
+        cmd, state = core.tick(tick_ns * 1e-9, state, PostureInputs(**used))
+        recorded = commands.get(tick_ns)
+        if recorded is None:
+            if cmd.q is not None:
+                report.commands_not_recorded += 1
+            continue
+        if cmd.q is None:
+            err = math.inf
+        else:
+            err = max(
+                float(np.max(np.abs(np.asarray(recorded.position, dtype=float)
+                                    - cmd.q.reshape(18)))),
+                float(np.max(np.abs(np.asarray(recorded.velocity, dtype=float)
+                                    - cmd.qdot.reshape(18)))) if len(recorded.velocity) else 0.0)
+        report.compared += 1
+        report.max_error = max(report.max_error, err)
+        if err > tolerance and len(report.mismatches) < 20:
+            report.mismatches.append((tick_ns, err))
+    return report
+
+
+_JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
+
+
+def _convert(key: str, msg: Any, js_positions: Any) -> Any:
+    """A core input sample from a decoded message, as ``posture_node`` builds it."""
+    if key == 'imu':
+        q = msg.orientation
+        try:
+            roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
+        except ValueError:
+            return None
+        return ImuAttitude(_stamp_s(msg), roll, pitch)
+    if key == 'joint_states':
+        for name, pos in zip(msg.name, msg.position, strict=False):
+            k = _JOINT_INDEX.get(name)
+            if k is not None:
+                js_positions[k] = pos
+        if not np.all(np.isfinite(js_positions)):
+            return None
+        return JointSample(_stamp_s(msg), js_positions.reshape(6, 3).copy())
+    if key == 'swing_targets':
+        return SwingTargets(_stamp_s(msg), dict(zip(msg.name, (float(p) for p in msg.position),
+                                                    strict=False)))
+    if key == 'body_twist':
+        lin, ang = msg.twist.linear, msg.twist.angular
+        return BodyTwist(_stamp_s(msg), np.array([lin.x, lin.y, lin.z]),
+                         np.array([ang.x, ang.y, ang.z]))
+    o = msg.pose.orientation
+    try:
+        roll, pitch = quat_to_roll_pitch(o.x, o.y, o.z, o.w)
+    except ValueError:
+        return None
+    return BodyPoseRef(_stamp_s(msg), float(msg.pose.position.z), roll, pitch)

@@ -1,0 +1,138 @@
+"""Offline re-run regression: a bag recorded live from the posture controller is reproduced.
+
+The controller runs as a process; this test plays the robot (IMU attitude, a servo mirror
+that echoes joint_commands as joint_states, gait inputs), changes a gain at runtime through
+the parameter service, and records everything with ``myrmex_bag record``. The re-run of
+the controller core over that bag must give the recorded joint_commands to 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+from typing import Any
+
+from geometry_msgs.msg import TwistStamped
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Imu, JointState
+
+from myrmex_control.bag.errors import BagError
+from myrmex_control.bag.rerun import rerun_bag
+from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_control.bringup.launcher import find_executable
+from myrmex_control.posture import JOINT_NAMES, roll_pitch_to_quat
+from myrmex_kinematics import load_model
+
+pytestmark = pytest.mark.integration
+
+
+def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(rclpy_context.domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    exe = str(find_executable('myrmex_control', 'myrmex_bag', env))
+    recorder = subprocess.Popen([exe, 'record', '--all', '-o', str(bag), '--exclude', '^/rosout$'],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        node = rclpy_context.node('robot_stand_in')
+        reliable = QoSProfile(depth=10)
+        imu_pub = node.create_publisher(Imu, '/imu/data', reliable)
+        js_pub = node.create_publisher(JointState, '/joint_states', reliable)
+        swing_pub = node.create_publisher(JointState, '/gait/swing_targets', reliable)
+        twist_pub = node.create_publisher(TwistStamped, '/gait/body_twist', reliable)
+        q = list(load_model().q_stand.reshape(18))
+
+        def on_command(msg: JointState) -> None:
+            q[:] = list(msg.position)
+
+        node.create_subscription(JointState, '/joint_commands', on_command, reliable)
+
+        def publish_inputs() -> None:
+            now = node.get_clock().now()
+            t = now.nanoseconds * 1e-9
+            imu = Imu()
+            imu.header.stamp, imu.header.frame_id = now.to_msg(), 'imu_link'
+            x, y, z, w = roll_pitch_to_quat(math.radians(3.0) * math.sin(2.0 * t),
+                                            math.radians(2.0) * math.cos(1.3 * t))
+            imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = x, y, z, w
+            imu_pub.publish(imu)
+            js = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
+            js.header.stamp = now.to_msg()
+            js_pub.publish(js)
+
+        def publish_gait() -> None:
+            now = node.get_clock().now().to_msg()
+            swing = JointState()
+            swing.header.stamp = now
+            swing_pub.publish(swing)  # no leg in swing: all six in stance
+            twist = TwistStamped()
+            twist.header.stamp, twist.header.frame_id = now, 'base_link'
+            twist.twist.linear.x = 0.01
+            twist_pub.publish(twist)
+
+        def recorder_listens() -> bool:
+            return all(any(i.node_name == 'bag_recorder' for i in
+                           node.get_subscriptions_info_by_topic(t))
+                       for t in ('/joint_commands', '/posture/tick_inputs', '/imu/data',
+                                 '/parameter_events'))
+
+        launch_nodes([NodeLaunch('myrmex_control', 'posture_controller', 'posture_controller',
+                                 ('posture_controller.yaml',))],
+                     wait_topics=['/joint_commands', '/posture/tick_inputs'])
+        assert rclpy_context.spin_until(recorder_listens, 30.0)
+        node.create_timer(0.01, publish_inputs)
+        node.create_timer(0.05, publish_gait)
+        rclpy_context.spin_for(1.5)
+        client = node.create_client(SetParameters, '/posture_controller/set_parameters')
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(
+            name='k_pitch', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                 double_value=0.6))]))
+        assert rclpy_context.spin_until(future.done, 10.0)
+        assert future.result().results[0].successful
+        rclpy_context.spin_for(1.5)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=30) == 0
+
+
+@pytest.fixture
+def controller_bag(rclpy_context: Any, launch_nodes: Any, tmp_path: Path) -> Path:
+    bag = tmp_path / 'controller'
+    record_controller_run(rclpy_context, launch_nodes, bag)
+    return bag
+
+
+def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
+    report = rerun_bag(controller_bag)
+    assert report.passed, report.summary()
+    assert report.compared >= 25
+    assert report.max_error <= 1e-9
+    assert report.parameter_events >= 1  # the k_pitch change was replayed
+
+    # The check is sensitive: another gain, or ignoring the runtime change, is caught.
+    assert not rerun_bag(controller_bag, overrides={'k_roll': 0.3}).passed
+    assert not rerun_bag(controller_bag, overrides={'k_pitch': 0.25}).passed
+
+    cli = subprocess.run([str(find_executable('myrmex_control', 'myrmex_bag', os.environ)),
+                          'rerun', str(controller_bag)], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert cli.returncode == 0, cli.stdout + cli.stderr
+    assert cli.stdout.strip().endswith('PASS')
+
+
+def test_rerun_needs_tick_inputs(tmp_path: Path) -> None:
+    from bagdata import serialized
+
+    from myrmex_control.bag.writer import BagWriter
+
+    with BagWriter(tmp_path / 'plain') as writer:
+        writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [])
+        writer.write('/joint_states', serialized('/joint_states', 0), 1)
+    with pytest.raises(BagError, match='no /posture/tick_inputs'):
+        rerun_bag(tmp_path / 'plain')
