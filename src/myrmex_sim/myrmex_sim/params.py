@@ -75,10 +75,8 @@ SIM_PARAMS = ParamTable([
               read_only=True),
     ParamSpec('servo_voltage', '7.4', 'HSR-5990TG supply: selects datasheet speed and torque',
               choices=('6.0', '7.4'), read_only=True),
-    ParamSpec('servo_kp', 0.5, 'pybullet position gain of the joint motors', (0.0, 10.0),
-              read_only=True),
-    ParamSpec('servo_kd', 1.0, 'pybullet velocity gain of the joint motors', (0.0, 10.0),
-              read_only=True),
+    ParamSpec('servo_gain', 100.0, 'servo loop: motor speed demand per rad of position '
+              'error, 1/s', (1.0, 400.0), read_only=True),
     ParamSpec('solver_iterations', 20, 'pybullet constraint-solver iterations per step',
               (1, 500), read_only=True),
     ParamSpec('accel_bias_std', _IMU.accel_bias_std, 'accelerometer bias sigma per axis, '
@@ -142,8 +140,7 @@ def config_from_params(values: Mapping[str, Any]) -> SimConfig:
         bus_emulation=bool(values['bus_emulation']),
         bus_baud=int(values['bus_baud']),
         servo_voltage=str(values['servo_voltage']),
-        servo_kp=float(values['servo_kp']),
-        servo_kd=float(values['servo_kd']),
+        servo_gain=float(values['servo_gain']),
         solver_iterations=int(values['solver_iterations']),
         imu=imu,
         mag_field=(float(field[0]), float(field[1]), float(field[2])),

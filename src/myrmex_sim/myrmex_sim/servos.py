@@ -2,10 +2,12 @@
 
 The HSR-5990TG has no torque control: its controller drives the output towards the
 commanded position as fast as the motor allows. The model keeps a set-point that moves
-towards the command at no more than the no-load speed, and the physics engine's joint
-motor (an implicit, constraint-based PD loop) follows the set-point with its torque
-limited to the stall torque. An explicit PD torque loop was tried and rejected: the light
-tibia (46 g) and the stall torque make it chatter in contact at 400 Hz.
+towards the command at no more than the no-load speed; the motor is asked for the
+set-point's rate plus a gain times the position error, never more than the no-load
+speed, and the physics engine's joint motor (an implicit, constraint-based velocity
+loop) delivers that speed with at most the stall torque. An explicit PD torque loop was
+tried and rejected: the light tibia (46 g) and the stall torque make it chatter in
+contact at 400 Hz.
 
 Datasheet figures (Hitec, "HSR Serial Communication / Hitec Robot Servos", 2007-09-23,
 as collected in ``shared/reference/servo-and-imu-protocols.md`` §1.1):
@@ -133,6 +135,20 @@ class ServoBank:
         self.setpoint += delta
         self.rate = delta / dt
         return self.setpoint
+
+    def velocity(self, q: NDArray[np.float64], gain: float) -> NDArray[np.float64]:
+        """Motor speed demand: set-point rate plus ``gain`` × error, within ±no-load speed.
+
+        Args:
+            q: joint positions, rad, ``(n,)``.
+            gain: position-error gain, 1/s.
+
+        Returns:
+            rad/s, ``(n,)``.
+        """
+        v = self.rate + gain * (self.setpoint - np.asarray(q, dtype=np.float64))
+        limit = self.spec.no_load_speed
+        return np.clip(v, -limit, limit)
 
     def quantise(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Positions ``q`` (rad) rounded to the read-back resolution."""

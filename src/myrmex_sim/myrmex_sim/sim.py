@@ -60,8 +60,7 @@ class SimConfig:
         bus_emulation: emulate the HMI bus round-robin (72 ms per pass).
         bus_baud: bus speed for the emulation, baud.
         servo_voltage: ``'6.0'`` or ``'7.4'`` (selects the datasheet limits).
-        servo_kp: pybullet position gain of the joint motors.
-        servo_kd: pybullet velocity gain of the joint motors.
+        servo_gain: position-error gain of the servo loop, 1/s.
         solver_iterations: constraint solver iterations per step.
         imu: IMU figures (its ``rate`` and ``enabled`` are set from the fields above).
         mag_field: Earth's field, world frame (x east, y north, z up), T.
@@ -81,8 +80,7 @@ class SimConfig:
     bus_emulation: bool = False
     bus_baud: int = 19200
     servo_voltage: str = '7.4'
-    servo_kp: float = 0.5
-    servo_kd: float = 1.0
+    servo_gain: float = 100.0
     solver_iterations: int = 20
     imu: ImuNoise = field(default_factory=ImuNoise)
     mag_field: tuple[float, float, float] = MAG_FIELD_WORLD
@@ -318,20 +316,17 @@ class Simulator:
 
     def step(self) -> None:
         """Advance one physics step."""
+        q, _, _ = self.robot.joint_states()
         if self.bus is not None:
-            served = self.bus.advance(self.t)
-            if served:
-                q, _, _ = self.robot.joint_states()
-                for j in served:
-                    self.servos.command(np.array([j]), self._pending[j:j + 1])
-                    self._readback_prev[j] = self._readback[j]
-                    self._readback_t_prev[j] = self._readback_t[j]
-                    self._readback[j] = q[j]
-                    self._readback_t[j] = self.t
-        cfg = self.config
-        setpoint = self.servos.update(self.dt)
-        self.robot.drive(setpoint, self.servos.rate, self.servos.spec.stall_torque,
-                         cfg.servo_kp, cfg.servo_kd)
+            for j in self.bus.advance(self.t):
+                self.servos.command(np.array([j]), self._pending[j:j + 1])
+                self._readback_prev[j] = self._readback[j]
+                self._readback_t_prev[j] = self._readback_t[j]
+                self._readback[j] = q[j]
+                self._readback_t[j] = self.t
+        self.servos.update(self.dt)
+        self.robot.drive(self.servos.velocity(q, self.config.servo_gain),
+                         self.servos.spec.stall_torque)
         self._drive_rigs(self.steps)
         self.world.step()
         self.steps += 1

@@ -257,8 +257,8 @@ def rough_terrain(roughness: float, seed: int, size: float = 4.0, cell: float = 
     """A random heightfield with RMS height ``roughness`` (m), deterministic for ``seed``.
 
     White noise smoothed by a Gaussian of standard deviation ``correlation`` (m), scaled to
-    the requested RMS, zero mean; flattened smoothly to zero within 0.3 m of the robot's
-    start so it starts standing on level ground.
+    the requested RMS, zero mean; flattened to zero within 0.4 m of the robot's start (blending
+    in over the next 0.2 m) so it starts standing on level ground.
 
     Args:
         roughness: RMS height, m (0 gives a flat heightfield).
@@ -286,7 +286,7 @@ def rough_terrain(roughness: float, seed: int, size: float = 4.0, cell: float = 
     coords = (np.arange(n) - (n - 1) / 2) * cell
     X, Y = np.meshgrid(coords, coords)
     r = np.hypot(X, Y)
-    blend = np.clip((r - 0.3) / 0.2, 0.0, 1.0)
+    blend = np.clip((r - 0.4) / 0.2, 0.0, 1.0)
     heights = heights * blend
     hf = Heightfield(heights, cell, (-(n - 1) / 2 * cell, -(n - 1) / 2 * cell))
     half = (n - 1) / 2 * cell

@@ -144,17 +144,11 @@ class RobotBody:
                                            physicsClientId=self.client)
         pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
 
-    def drive(self, setpoint: NDArray[np.float64], rate: NDArray[np.float64],
-              torque: float, kp: float, kd: float) -> None:
-        """Joint motors follow ``setpoint`` (rad) at ``rate`` (rad/s) with ≤ ``torque`` N·m.
-
-        ``kp`` and ``kd`` are pybullet's position and velocity gains (dimensionless).
-        """
-        n = len(self._joint_list)
+    def drive(self, velocity: NDArray[np.float64], torque: float) -> None:
+        """Joint motors run at ``velocity`` (rad/s, ``(18,)``) with at most ``torque`` N·m."""
         pb.setJointMotorControlArray(
-            self.body, self._joint_list, pb.POSITION_CONTROL,
-            targetPositions=setpoint.tolist(), targetVelocities=rate.tolist(),
-            forces=[torque] * n, positionGains=[kp] * n, velocityGains=[kd] * n,
+            self.body, self._joint_list, pb.VELOCITY_CONTROL,
+            targetVelocities=velocity.tolist(), forces=[torque] * len(self._joint_list),
             physicsClientId=self.client)
 
     def joint_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
@@ -321,8 +315,9 @@ class World:
     def _add_boxes(self, boxes: tuple[Box, ...]) -> int:
         c = self.client
         bodies = []
-        # One compound body per chunk keeps the broad phase small and creation fast.
-        chunk = 64
+        # One compound body per chunk keeps the broad phase small and creation fast;
+        # pybullet silently keeps only the first 16 children of a compound shape.
+        chunk = 16
         for k in range(0, len(boxes), chunk):
             part = boxes[k:k + chunk]
             shape = pb.createCollisionShapeArray(
