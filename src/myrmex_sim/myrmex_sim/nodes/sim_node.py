@@ -37,6 +37,7 @@ __all__ = ['SimNode', 'main']
 
 _THROTTLE = 2.0
 _BUDGET = 0.002  # s of wall time per stepping callback
+_REPEAT_CLOCK = 0.25  # s of wall time between repeats of /clock at a lockstep stop
 
 
 def _stamp(ns: int) -> Time:
@@ -95,6 +96,7 @@ class SimNode(Node):
         self.accepted = 0
         self.rejected = 0
         self._last_clock_ns = -1
+        self._clock_wall = 0.0
         self._blocked = False
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall0 = time.monotonic()
@@ -150,6 +152,10 @@ class SimNode(Node):
         gate = self._gate
         if gate is None or not self._blocked:
             return
+        now = time.monotonic()
+        if now - self._clock_wall >= _REPEAT_CLOCK:
+            # Repeat the stop's time for nodes that joined late (volatile /clock).
+            self._publish_clock(force=True)
         before = gate.timeouts
         if gate.may_pass(self._sim.t_ns, time.monotonic()):
             if gate.timeouts > before:
@@ -186,11 +192,12 @@ class SimNode(Node):
                 return
 
     # ---------------------------------------------------------------- publish
-    def _publish_clock(self) -> None:
+    def _publish_clock(self, force: bool = False) -> None:
         ns = self._sim.t_ns
-        if ns != self._last_clock_ns:
+        if force or ns != self._last_clock_ns:
             self._pub_clock.publish(ClockMsg(clock=_stamp(ns)))
             self._last_clock_ns = ns
+            self._clock_wall = time.monotonic()
 
     def _publish_samples(self, initial: bool = False) -> None:
         sim = self._sim

@@ -1,0 +1,165 @@
+"""The ``sim`` node over real rclpy and DDS: parameters, topics, command checks, lockstep."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_kinematics.params import ParameterConfigError
+from myrmex_sim.robot import JOINT_NAMES, load_robot_info
+
+pytestmark = pytest.mark.integration
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState, MagneticField  # noqa: E402
+
+
+class Probe:
+    """A test node that keeps the latest message of every sim output."""
+
+    def __init__(self, harness: Any, namespace: str = '') -> None:
+        self.node = harness.node('probe', namespace=namespace)
+        self.last: dict[str, Any] = {}
+        self.count: dict[str, int] = {}
+        sensor = qos_profile_sensor_data
+        reliable = QoSProfile(depth=10)
+        for topic, kind, qos in (('joint_states', JointState, sensor),
+                                 ('imu/data_raw', Imu, sensor),
+                                 ('imu/mag', MagneticField, sensor),
+                                 ('sim/ground_truth', Odometry, sensor),
+                                 ('sim/foot_contacts', JointState, sensor),
+                                 ('/clock', Clock, reliable),
+                                 ('/diagnostics', DiagnosticArray, reliable)):
+            self.node.create_subscription(kind, topic, self._keep(topic), qos)
+        self.commands = self.node.create_publisher(JointState, 'joint_commands', reliable)
+
+    def _keep(self, topic: str) -> Any:
+        def callback(msg: Any) -> None:
+            self.last[topic] = msg
+            self.count[topic] = self.count.get(topic, 0) + 1
+        return callback
+
+    def clock(self) -> float:
+        msg = self.last.get('/clock')
+        return -1.0 if msg is None else msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def diagnostics(self) -> dict[str, str]:
+        msg = self.last.get('/diagnostics')
+        if msg is None:
+            return {}
+        return {kv.key: kv.value for kv in msg.status[0].values}
+
+    def command(self, q: np.ndarray, stamp_ns: int = 0, names: Any = None) -> None:
+        msg = JointState()
+        msg.header.stamp.sec = stamp_ns // 1_000_000_000
+        msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
+        msg.name = list(names or JOINT_NAMES)
+        msg.position = [float(v) for v in q]
+        self.commands.publish(msg)
+
+
+def _sim_node(harness: Any, **params: Any) -> Any:
+    from myrmex_sim.nodes.sim_node import SimNode
+
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return harness.add(SimNode(context=harness.context, parameter_overrides=overrides))
+
+
+def test_invalid_start_parameters_raise_naming_them(rclpy_context: Any) -> None:
+    from myrmex_sim.nodes.sim_node import SimNode
+
+    with pytest.raises(ParameterConfigError,
+                       match=r'joint_state_rate: 300 Hz must divide physics_rate \(400 Hz\)'):
+        SimNode(context=rclpy_context.context,
+                parameter_overrides=[Parameter('joint_state_rate', value=300)])
+    with pytest.raises(ParameterConfigError, match=r"scenario: 'moon' is not one of"):
+        SimNode(context=rclpy_context.context,
+                parameter_overrides=[Parameter('scenario', value='moon')])
+
+
+def test_lockstep_waits_for_each_tick_and_reports_timeouts(rclpy_context: Any) -> None:
+    h = rclpy_context
+    node = _sim_node(h, lockstep=True, lockstep_period=0.05, lockstep_timeout=30.0,
+                     noise=False)
+    probe = Probe(h)
+    q = load_robot_info().q_stand
+    # Held at t = 0 until a command for t >= 0 arrives.
+    assert h.spin_until(lambda: probe.clock() == 0.0, 10.0)
+    h.spin_for(0.3)
+    assert probe.clock() == 0.0 and node._sim.t_ns == 0
+    for k in range(1, 4):
+        probe.command(q, stamp_ns=(k - 1) * 50_000_000)
+        assert h.spin_until(lambda k=k: probe.clock() == pytest.approx(0.05 * k), 10.0)
+        h.spin_for(0.2)
+        assert node._sim.t_ns == k * 50_000_000          # stopped at the next tick
+    # A stale command does not release the stop; a timeout does, and is reported.
+    probe.command(q, stamp_ns=100_000_000)
+    h.spin_for(0.2)
+    assert node._sim.t_ns == 150_000_000
+    node.set_parameters([Parameter('lockstep_timeout', value=0.2)])
+    assert h.spin_until(lambda: node._sim.t_ns > 150_000_000, 10.0)
+    assert h.spin_until(lambda: int(probe.diagnostics().get('lockstep_timeouts', 0)) >= 1,
+                        10.0)
+    status = probe.last['/diagnostics'].status[0]
+    assert status.level == status.WARN
+    assert probe.count['joint_states'] >= 3 * 5
+
+
+def test_bad_commands_are_refused_and_never_move_the_robot(rclpy_context: Any) -> None:
+    h = rclpy_context
+    node = _sim_node(h, noise=False)
+    probe = Probe(h)
+    assert h.spin_until(lambda: 'joint_states' in probe.last, 10.0)
+    targets = node._sim.servos.target.copy()
+    q = load_robot_info().q_stand.copy()
+    q[0] = math.nan
+    probe.command(q)
+    probe.command(np.zeros(2), names=['leg1_thigh', 'leg9_femur'])
+    assert h.spin_until(lambda: node.rejected == 2, 10.0)
+    assert np.array_equal(node._sim.servos.target, targets)
+    assert h.spin_until(lambda: probe.diagnostics().get('commands_rejected') == '2', 10.0)
+
+
+def test_sim_process_speaks_ros(launch_nodes: Any, rclpy_context: Any) -> None:
+    h = rclpy_context
+    probe = Probe(h, namespace='/robot')
+    graph = launch_nodes([NodeLaunch('myrmex_sim', 'sim', 'sim', ('sim.yaml',),
+                                     {'real_time': True, 'real_time_factor': 2.0})],
+                         '/robot', wait_topics=['joint_states', 'imu/data_raw', 'imu/mag'])
+    wanted = ['joint_states', 'imu/data_raw', 'imu/mag', 'sim/ground_truth',
+              'sim/foot_contacts', '/clock']
+    assert h.spin_until(lambda: all(t in probe.last for t in wanted), 20.0), probe.count
+    js = probe.last['joint_states']
+    assert list(js.name) == list(JOINT_NAMES)
+    q = np.array(js.position)
+    imu = probe.last['imu/data_raw']
+    assert imu.orientation_covariance[0] == -1.0
+    assert imu.header.frame_id == 'imu_link'
+    assert imu.linear_acceleration.z == pytest.approx(9.81, abs=0.2)
+    assert 1e-5 < math.hypot(probe.last['imu/mag'].magnetic_field.x,
+                             probe.last['imu/mag'].magnetic_field.y) < 1e-4
+    assert probe.last['sim/ground_truth'].child_frame_id == 'base_link'
+    assert list(probe.last['sim/foot_contacts'].name) == [f'leg{i}_foot' for i in range(1, 7)]
+    # Joint commands in, joint states out.
+    target = q.copy()
+    j = JOINT_NAMES.index('leg2_thigh')
+    target[j] += 0.2
+
+    def moved() -> bool:
+        probe.command(target)
+        return abs(probe.last['joint_states'].position[j] - target[j]) < 0.01
+
+    assert h.spin_until(moved, 20.0)
+    t0 = probe.clock()
+    h.spin_for(1.0)
+    assert probe.clock() > t0                          # /clock advances
+    graph.check()
