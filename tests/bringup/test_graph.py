@@ -40,7 +40,7 @@ def test_overrides_win_and_unknown_nodes_are_refused() -> None:
 
 
 def test_unknown_hardware_is_refused() -> None:
-    with pytest.raises(ValueError, match=r"hardware must be one of sim, emulated, real, none"):
+    with pytest.raises(ValueError, match=r'hardware must be one of sim, emulated, real, none'):
         build_graph('gazebo')
     assert HARDWARE_CHOICES == ('sim', 'emulated', 'real', 'none')
 

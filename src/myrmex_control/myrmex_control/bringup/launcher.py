@@ -46,6 +46,9 @@ from myrmex_control.bringup.graph import (
 __all__ = ['LaunchError', 'Launcher', 'NodeDiedError', 'load_parameters', 'main', 'node_command']
 
 
+JOBS = ('graph', 'demo')
+
+
 class LaunchError(RuntimeError):
     """The graph could not be started or a process of it failed."""
 
@@ -146,7 +149,7 @@ class Launcher:
         self._processes: list[_Process] = []
         self._lock = threading.Lock()
         self._tmp = tempfile.TemporaryDirectory(prefix='myrmex-launch-')
-        width = max((len(n.name) for n in self.nodes), default=4)
+        width = max([len('launch'), *(len(n.name) for n in self.nodes)])
         self._width = width
 
     def __enter__(self) -> Launcher:
@@ -265,11 +268,10 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='myrmex_launch', description=__doc__.split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('job', nargs='?', default='graph', choices=('graph', 'demo'),
-                        help="'graph' (default) runs the graph until stopped; 'demo' runs "
-                             'the demo job of make demo')
-    parser.add_argument('overrides', nargs='*', metavar='node:param:=value',
-                        help='parameter overrides, values in YAML')
+    parser.add_argument('words', nargs='*', metavar='[graph|demo] node:param:=value',
+                        help="the job: 'graph' (default) runs the graph until stopped, 'demo' "
+                             'runs the demo of make demo; then parameter overrides, values '
+                             'in YAML')
     parser.add_argument('--hardware', default='sim', choices=HARDWARE_CHOICES)
     parser.add_argument('--scenario', default=None, help='simulator scenario')
     parser.add_argument('--namespace', default='', help='namespace of every node')
@@ -281,7 +283,11 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='record every topic into a bag at DIR')
     parser.add_argument('--no-control', action='store_true', help='hardware nodes only')
     parser.add_argument('--list', action='store_true', help='print the graph and exit')
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    words = list(args.words)
+    args.job = words.pop(0) if words and words[0] in JOBS else 'graph'
+    args.overrides = words
+    return args
 
 
 def _install_signal_handlers() -> Callable[[], None]:
