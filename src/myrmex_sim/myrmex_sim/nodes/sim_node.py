@@ -19,6 +19,7 @@ from geometry_msgs.msg import Quaternion, Vector3
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -297,6 +298,14 @@ def main(args: list[str] | None = None) -> int:
         rclpy.logging.get_logger('sim').fatal(f'cannot start: {exc}')
         rclpy.try_shutdown()
         return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return 0
+    except RCLError:
+        if rclpy.ok():
+            raise
+        rclpy.try_shutdown()  # shut down by a signal while starting
+        return 0
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
