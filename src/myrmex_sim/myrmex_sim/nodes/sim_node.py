@@ -20,10 +20,12 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.utilities import ok, try_shutdown
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, MagneticField
 
@@ -296,15 +298,15 @@ def main(args: list[str] | None = None) -> int:
         node = SimNode()
     except (ParameterConfigError, SimError, ValueError) as exc:
         rclpy.logging.get_logger('sim').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
-        rclpy.try_shutdown()
+        try_shutdown()
         return 0
     except RCLError:
-        if rclpy.ok():
+        if ok():
             raise
-        rclpy.try_shutdown()  # shut down by a signal while starting
+        try_shutdown()  # shut down by a signal while starting
         return 0
     try:
         rclpy.spin(node)
@@ -312,5 +314,5 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
