@@ -1,0 +1,63 @@
+"""``cmd_vel`` from a stock rclpy process walks, turns and stops the simulated robot.
+
+The full simulated graph runs as processes (pybullet ``sim`` in lockstep with the controller,
+``imu_fusion``, ``gait_planner``, ``posture_controller``, ``description_publisher``) under
+``/robot1``; ``teleop_client.py`` (rclpy and standard messages only) drives it like
+teleop_twist_keyboard and measures the motion on ``sim/ground_truth``.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+from typing import Any
+
+import pytest
+
+from myrmex_control.bringup.graph import build_graph
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+CLIENT = Path(__file__).with_name('teleop_client.py')
+STOCK_MODULES = {'__future__', 'json', 'math', 'sys', 'time', 'typing', 'rclpy',
+                 'geometry_msgs', 'nav_msgs'}
+
+
+def test_the_teleop_uses_only_stock_packages() -> None:
+    modules = set()
+    for node in ast.walk(ast.parse(CLIENT.read_text())):
+        if isinstance(node, ast.Import):
+            modules |= {alias.name.split('.')[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            modules.add((node.module or '').split('.')[0])
+    assert modules <= STOCK_MODULES, modules - STOCK_MODULES
+
+
+def test_cmd_vel_walks_turns_and_stops_the_robot(launch_nodes: Any, rclpy_context: Any) -> None:
+    graph = launch_nodes(build_graph('sim', overrides={
+        'sim': {'lockstep': True, 'lockstep_period': 0.075},
+        'posture_controller': {'period': 0.075}}),
+                         namespace='/robot1',
+                         wait_topics=['joint_commands', 'sim/ground_truth', 'imu/data'],
+                         timeout=90.0)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(rclpy_context.domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.pop('PYTHONPATH', None)
+    proc = subprocess.run([sys.executable, str(CLIENT), '/robot1'], env=env,
+                          capture_output=True, text=True, timeout=240, check=False)
+    graph.check()
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    text = json.dumps(report)
+    # Commanded: 0.06 m/s and 0.3 rad/s for 5 s (0.30 m, 1.5 rad). What the gait achieves of
+    # that is the gait's test; here the robot must clearly walk forward, turn left and stop.
+    # Seen on a loaded 2-core machine: 0.05 m, 0.69 rad, 0.6 mm after the stop.
+    assert report['walk_forward_m'] >= 0.03, text
+    assert abs(report['walk_lateral_m']) <= 0.3 * report['walk_forward_m'], text
+    assert report['turn_yaw_rad'] >= 0.3, text
+    assert report['stop_motion_m'] <= 0.005, text
+    assert abs(report['stop_yaw_rad']) <= 0.02, text
