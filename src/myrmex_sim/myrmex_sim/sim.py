@@ -232,21 +232,21 @@ class Simulator:
         clearance = 1e-4
         self.platform: PlatformBody | None = None
         self.blocks: BlockBody | None = None
-        ground = np.zeros(N_LEGS)
         if self.scenario.platform is not None:
             rig = self.scenario.platform
             legs = [leg - 1 for leg in rig.pedestal_legs]
             self.platform = world.add_platform(rig, tips[legs, :2] if legs else None)
-            ground[legs] = rig.pedestal_height
         if self.scenario.blocks is not None:
             self.blocks = world.add_blocks(self.scenario.blocks, tips[:, :2])
-        # Stand on the highest support: every foot at or above its ground, the lowest on it.
+        self._drive_rigs(0)
+        # The support under each foot (rays from below the lifted robot); stand on the
+        # highest: every foot at or above its support, the highest-supported one on it.
+        ground = world.ground_heights(tips[:, :2], below=lift[2] - 0.5)
         z = lift[2] + float(np.max(ground - bottoms)) + clearance
         self.robot.reset(q, np.array([0.0, 0.0, z]))
         self.stand_height = z
         self.mass = self.robot.total_mass()
         self._q_true = q.copy()
-        self._drive_rigs(0)
 
     def close(self) -> None:
         """Release the physics client."""

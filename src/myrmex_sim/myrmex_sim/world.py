@@ -285,6 +285,16 @@ class World:
         """Advance the physics by one step."""
         pb.stepSimulation(physicsClientId=self.client)
 
+    def ground_heights(self, xy: NDArray[np.float64], below: float) -> NDArray[np.float64]:
+        """Height of the first surface under each point ``xy`` (m, ``(n, 2)``), from ``below``.
+
+        Points with nothing underneath get ``-inf``.
+        """
+        starts = [[float(x), float(y), below] for x, y in xy]
+        ends = [[float(x), float(y), -10.0] for x, y in xy]
+        hits = pb.rayTestBatch(starts, ends, physicsClientId=self.client)
+        return np.array([h[3][2] if h[0] >= 0 else -np.inf for h in hits])
+
     def add_terrain(self, terrain: Terrain) -> None:
         """Create the ground plane (if the terrain has one), its boxes and heightfield."""
         c = self.client
