@@ -15,7 +15,6 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Quaternion, Vector3
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
@@ -53,8 +52,8 @@ def _f64(values: Any) -> array:
     return a
 
 
-def _vec(v: Any) -> Vector3:
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+def _set(target: Any, v: Any) -> None:
+    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
 
 
 class SimNode(Node):
@@ -95,6 +94,7 @@ class SimNode(Node):
         self._gyro_cov = _f64(np.diag([g_var] * 3).reshape(-1))
         self._mag_cov = _f64(np.diag([m_var] * 3).reshape(-1))
         self._no_orientation = _f64([-1.0] + [0.0] * 8)
+        self._make_messages()
 
         self.accepted = 0
         self.rejected = 0
@@ -202,56 +202,61 @@ class SimNode(Node):
             self._last_clock_ns = ns
             self._clock_wall = time.monotonic()
 
+    def _make_messages(self) -> None:
+        # Reused for every publication (publish copies the data): field checks run once.
+        self._msg_joints = JointState()
+        self._msg_joints.name = list(JOINT_NAMES)
+        self._msg_imu = Imu()
+        self._msg_imu.header.frame_id = 'imu_link'
+        self._msg_imu.orientation_covariance = self._no_orientation
+        self._msg_imu.angular_velocity_covariance = self._gyro_cov
+        self._msg_imu.linear_acceleration_covariance = self._accel_cov
+        self._msg_mag = MagneticField()
+        self._msg_mag.header.frame_id = 'imu_link'
+        self._msg_mag.magnetic_field_covariance = self._mag_cov
+        self._msg_truth = Odometry()
+        self._msg_truth.header.frame_id = 'world'
+        self._msg_truth.child_frame_id = 'base_link'
+        self._msg_contacts = JointState()
+        self._msg_contacts.name = list(foot_names())
+
     def _publish_samples(self, initial: bool = False) -> None:
         sim = self._sim
         stamp = _stamp(sim.t_ns)
         if initial or sim.due('joint_state_rate'):
             js = sim.joint_state()
-            msg = JointState()
+            msg = self._msg_joints
             msg.header.stamp = stamp
-            msg.name = list(JOINT_NAMES)
             msg.position = _f64(js.position)
             msg.velocity = _f64(js.velocity)
             msg.effort = _f64(js.effort)
             self._pub_joints.publish(msg)
         if initial or sim.due('imu_rate'):
             r = sim.imu()
-            imu = Imu()
+            imu = self._msg_imu
             imu.header.stamp = stamp
-            imu.header.frame_id = 'imu_link'
-            imu.orientation_covariance = self._no_orientation
-            imu.angular_velocity = _vec(r.gyro)
-            imu.angular_velocity_covariance = self._gyro_cov
-            imu.linear_acceleration = _vec(r.accel)
-            imu.linear_acceleration_covariance = self._accel_cov
+            _set(imu.angular_velocity, r.gyro)
+            _set(imu.linear_acceleration, r.accel)
             self._pub_imu.publish(imu)
-            mag = MagneticField()
+            mag = self._msg_mag
             mag.header.stamp = stamp
-            mag.header.frame_id = 'imu_link'
-            mag.magnetic_field = _vec(r.mag)
-            mag.magnetic_field_covariance = self._mag_cov
+            _set(mag.magnetic_field, r.mag)
             self._pub_mag.publish(mag)
         if initial or sim.due('ground_truth_rate'):
             gt = sim.ground_truth()
-            odom = Odometry()
+            odom = self._msg_truth
             odom.header.stamp = stamp
-            odom.header.frame_id = 'world'
-            odom.child_frame_id = 'base_link'
-            p = odom.pose.pose.position
-            p.x, p.y, p.z = (float(v) for v in gt.position)
-            q = gt.orientation
-            odom.pose.pose.orientation = Quaternion(x=float(q[0]), y=float(q[1]),
-                                                    z=float(q[2]), w=float(q[3]))
-            odom.twist.twist.linear = _vec(gt.linear)
-            odom.twist.twist.angular = _vec(gt.angular)
+            _set(odom.pose.pose.position, gt.position)
+            q = odom.pose.pose.orientation
+            q.x, q.y, q.z, q.w = (float(v) for v in gt.orientation)
+            _set(odom.twist.twist.linear, gt.linear)
+            _set(odom.twist.twist.angular, gt.angular)
             self._pub_truth.publish(odom)
         if initial or sim.due('contacts_rate'):
-            contacts = sim.contacts()
-            msg = JointState()
-            msg.header.stamp = stamp
-            msg.name = list(foot_names())
-            msg.effort = _f64(contacts.force)
-            self._pub_contacts.publish(msg)
+            contacts = self._msg_contacts
+            contacts.header.stamp = stamp
+            contacts.effort = _f64(sim.contacts().force)
+            self._pub_contacts.publish(contacts)
 
     def _diagnose(self) -> None:
         sim = self._sim
