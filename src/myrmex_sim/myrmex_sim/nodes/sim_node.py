@@ -38,7 +38,7 @@ from myrmex_sim.sim import NS_PER_S, Simulator
 __all__ = ['SimNode', 'main']
 
 _THROTTLE = 2.0
-_BUDGET = 0.002  # s of wall time per stepping callback
+_BUDGET = 0.005  # s of wall time per stepping callback
 _REPEAT_CLOCK = 0.25  # s of wall time between repeats of /clock at a lockstep stop
 
 
