@@ -163,3 +163,58 @@ def test_sim_process_speaks_ros(launch_nodes: Any, rclpy_context: Any) -> None:
     h.spin_for(1.0)
     assert probe.clock() > t0                          # /clock advances
     graph.check()
+
+
+def _lockstep_run(harness: Any, delay: float) -> list[tuple[int, tuple[float, ...]]]:
+    """Run 1.5 s in lockstep with a controller that answers each tick after ``delay`` s."""
+    import time
+
+    node = _sim_node(harness, lockstep=True, lockstep_period=0.075, lockstep_timeout=30.0,
+                     seed=5)
+    probe = Probe(harness)
+    q0 = load_robot_info().q_stand.copy()
+    j = JOINT_NAMES.index('leg2_thigh')
+    answered = {'ns': -1}
+    truth: list[tuple[int, tuple[float, ...]]] = []
+
+    def on_clock(msg: Clock) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if ns % 75_000_000 or ns <= answered['ns']:
+            return
+        time.sleep(delay * ((ns // 75_000_000) % 3))          # uneven controller timing
+        q = q0.copy()
+        q[j] += 0.3 * math.sin(ns * 1e-9 * 4.0)
+        probe.command(q, stamp_ns=ns)
+        answered['ns'] = ns
+
+    def on_truth(msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        truth.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                      (p.x, p.y, p.z)))
+
+    probe.node.create_subscription(Clock, '/clock', on_clock, QoSProfile(depth=10))
+    probe.node.create_subscription(Odometry, 'sim/ground_truth', on_truth,
+                                   QoSProfile(depth=1000))
+    assert harness.spin_until(lambda: node._sim.t_ns >= 1_500_000_000, 60.0)
+    assert node._gate is not None and node._gate.timeouts == 0
+    harness.executor.remove_node(node)
+    harness._nodes.remove(node)
+    node.destroy_node()
+    return truth
+
+
+def test_lockstep_results_do_not_depend_on_timing(ros_domain: int) -> None:
+    from conftest import RclpyHarness
+
+    runs = []
+    for delay in (0.0, 0.02):
+        harness = RclpyHarness(ros_domain)
+        try:
+            runs.append(dict(_lockstep_run(harness, delay)))
+        finally:
+            harness.close()
+    stamps = sorted(set(runs[0]) & set(runs[1]))
+    assert len(stamps) > 100
+    assert [runs[0][s] for s in stamps] == [runs[1][s] for s in stamps]
+    moved = np.ptp([runs[0][s][1] for s in stamps])
+    assert moved > 0.0                                      # the commands did something
