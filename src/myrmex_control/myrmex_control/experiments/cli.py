@@ -49,9 +49,10 @@ def _feet_fn() -> Any:
 
 
 def _scenario(run: Run) -> Any:
-    from myrmex_sim.scenarios import make_scenario
+    from myrmex_sim.scenarios import ScenarioOptions, make_scenario
 
-    return make_scenario(run.scenario, int(run.sim.get('seed', 0)))
+    options = ScenarioOptions(terrain_start=float(run.sim.get('terrain_start', 0.5)))
+    return make_scenario(run.scenario, int(run.sim.get('seed', 0)), options)
 
 
 def _settled(run: Run, hold: Setpoint) -> Any:

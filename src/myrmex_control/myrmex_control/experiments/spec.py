@@ -178,9 +178,16 @@ def _trajectory(t: float) -> Setpoint:
 NO_CONTROL = {'posture_controller': {'attitude_control': False}}
 
 
+# The Table 2 patches start right under the robot (the paper starts on flat ground ahead of
+# them): in the current simulator the feet slip and the robot covers only a fraction of the
+# commanded distance (src/myrmex_control/README.md, Experiments), so it would never reach a
+# patch that starts further away.
+WALK_SIM = {'terrain_start': 0.0}
+
+
 def _walk_runs(scenario: str, duration: float) -> tuple[Run, ...]:
-    return (Run('control', scenario, duration, walk()),
-            Run('no_control', scenario, duration, walk(), overrides=NO_CONTROL))
+    return (Run('control', scenario, duration, walk(), sim=WALK_SIM),
+            Run('no_control', scenario, duration, walk(), sim=WALK_SIM, overrides=NO_CONTROL))
 
 
 EXPERIMENTS: dict[str, Experiment] = {}
@@ -218,4 +225,4 @@ _register(Experiment(
     (Run('control', 'flat', 0.5 / WALK_SPEED, walk()),), 'walk'))
 _register(Experiment(
     'demo', 'Fig. 14(A)', 'walking over terrain A with posture control (make demo)',
-    (Run('control', 'table2_A', 0.0, walk()),), 'walk'))
+    (Run('control', 'table2_A', 0.0, walk(), sim=WALK_SIM),), 'walk'))

@@ -1,0 +1,82 @@
+"""The posture controller in the full simulated graph: real pybullet, real DDS between processes.
+
+``sim`` (lockstep at the controller's period), ``imu_fusion``, ``gait_planner`` and
+``posture_controller`` run as processes; the experiment driver node (in this process) plays
+the operator and records. Metrics are those of ``experiments`` (ground truth of the sim).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from myrmex_control.bringup.graph import build_graph
+from myrmex_control.experiments.analysis import analyse, margin_series
+from myrmex_control.experiments.nodes.driver import ExperimentDriver
+from myrmex_control.experiments.spec import Setpoint, still, walk
+import myrmex_kinematics as mk
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+MODEL = mk.load_model()
+
+
+def feet(q: Any) -> Any:
+    return mk.fk(MODEL, q)
+
+
+def drive(rclpy_context: Any, graph: Any, schedule: Any, seconds: float) -> ExperimentDriver:
+    from rclpy.parameter import Parameter
+
+    driver = rclpy_context.add(ExperimentDriver(
+        schedule, context=rclpy_context.context,
+        parameter_overrides=[Parameter('use_sim_time', value=True)]))
+    ok = rclpy_context.spin_until(
+        lambda: (graph.check() or True) and driver.t0 is not None
+        and driver.elapsed() >= seconds, timeout=240.0)
+    assert ok, f'sim time reached only {driver.elapsed():.2f} s\n{graph.log[-4000:]}'
+    return driver
+
+
+def sim_graph(scenario: str, period: float, gait: bool) -> list:
+    nodes = build_graph('sim', scenario=scenario, overrides={
+        'sim': {'lockstep': True, 'lockstep_period': period},
+        'posture_controller': {'period': period}})
+    drop = {'description_publisher'} | (set() if gait else {'gait_planner'})
+    return [n for n in nodes if n.name not in drop]
+
+
+def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
+    graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
+                         wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
+    settle = 1.0
+
+    def schedule(t: float) -> Setpoint:
+        return walk()(t - settle) if t >= settle else Setpoint(cmd_vel=(0.0, 0.0, 0.0))
+
+    driver = drive(rclpy_context, graph, schedule, settle + 0.5 / 0.06 + 1.0)
+    t_gt, gt = driver.rec.series('gt')
+    moved = float(np.hypot(*(gt[-1, :2] - gt[0, :2])))
+    tm, margins = margin_series(driver.rec, feet)
+    walking = tm >= t_gt[0] + settle
+    assert moved >= 0.45, f'walked {moved:.3f} m of 0.5 m'
+    assert np.all(np.nan_to_num(margins[walking], nan=-1.0) > 0.0), (
+        f'CoG outside the support polygon in {np.mean(margins[walking] <= 0):.1%} of samples, '
+        f'minimum margin {np.nanmin(margins[walking]):.3f} m')
+
+
+def test_six_leg_platform_attitude_back_within_1_deg_2_s_after_each_stop(launch_nodes,
+                                                                         rclpy_context):
+    from myrmex_sim.scenarios import make_scenario
+
+    rig = make_scenario('platform6').platform
+    knots = rig.knots
+    stops = [t1 for (_, *a0), (t1, *a1) in zip(knots, knots[1:], strict=False)
+             if tuple(a0) != tuple(a1)]
+    graph = launch_nodes(sim_graph('platform6', 0.075, gait=False),
+                         wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
+    driver = drive(rclpy_context, graph, still(), stops[-1] + 2.5)
+    metrics = analyse('platform', {'six': driver.rec}, {'six': 0.0},
+                      {'stop': stops[-1], 'stops': stops})['six']
+    assert metrics['worst_error_2s_after_stop_deg'] <= 1.0, metrics
