@@ -91,6 +91,7 @@ def test_servo_bridge_end_to_end_with_faults(rclpy_context, launch_nodes, tmp_pa
                   'reconnect_period': 0.1}
         if protocol == 'dynamixel':
             params['cycle_rate'] = 100.0
+            params['read_margin'] = 0.02  # the test process shares two busy CPUs
         launch_nodes([NodeLaunch('myrmex_hw', 'servo_bridge', 'servo_bridge',
                                  ('servo_bridge.yaml',), params)],
                      wait_topics=['joint_states'])
