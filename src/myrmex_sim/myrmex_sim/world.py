@@ -107,6 +107,11 @@ class RobotBody:
             for link in links:
                 pb.changeDynamics(body, link, lateralFriction=FOOT_FRICTION,
                                   physicsClientId=client)
+        # Solve only touching contacts: the near-misses of the tibiae (within the default
+        # processing margin) otherwise cost about a third of every step.
+        for link in range(-1, pb.getNumJoints(body, physicsClientId=client)):
+            pb.changeDynamics(body, link, contactProcessingThreshold=0.0,
+                              physicsClientId=client)
 
     def fix_massless_links(self, names: set[str]) -> None:
         """Give the links ``names`` (no ``<inertial>`` in the URDF) a negligible mass.
