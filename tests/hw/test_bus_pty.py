@@ -202,3 +202,33 @@ def test_dynamixel_sdk_talks_to_the_emulator():
     finally:
         port.closePort()
         emu.stop()
+
+
+class _LossyTransport(SerialTransport):
+    """Loses one byte of what is read back, as line noise eating a start bit would."""
+
+    def __init__(self, *args, lose_at: int, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lose_at = lose_at
+
+    def read(self, n, timeout):
+        data = super().read(n, timeout)
+        if self.lose_at >= 0 and len(data) > self.lose_at:
+            data = data[:self.lose_at] + data[self.lose_at + 1:]
+            self.lose_at = -1
+        return data
+
+
+def test_hmi_lost_byte_costs_one_frame():
+    emu = ServoEmulator('hmi', IDS).start()
+    bus = SerialHmiBus(_LossyTransport(emu.path, 19200, 2, lose_at=3 * 7 + 2), IDS)
+    try:
+        bus.open()
+        result = bus.cycle(dict.fromkeys(IDS, 1500))
+        assert set(result.positions) == set(IDS) - {4}
+        assert 4 in result.errors or 4 in result.timeouts
+        assert result.positions == dict.fromkeys(set(IDS) - {4}, 1500)
+        assert bus.resyncs >= 1
+    finally:
+        bus.close()
+        emu.stop()

@@ -135,9 +135,20 @@ class SerialHmiBus:
             self.resyncs += 1
             rx = rx[start:] + self.transport.read(start, timeout)
         out: list[bytes | None] = []
-        for k in range(len(frames)):
-            chunk = rx[k * hmi.FRAME_LEN:(k + 1) * hmi.FRAME_LEN]
+        cursor = 0
+        for frame in frames:
+            request = frame[:hmi.REQUEST_LEN]
+            if rx[cursor:cursor + hmi.REQUEST_LEN] != request:
+                # A byte lost or added on the line: find this frame's echo nearby, so one
+                # bad byte costs one frame, not the rest of the cycle.
+                low = max(0, cursor - 3)
+                found = rx.find(request, low, cursor + hmi.FRAME_LEN + 3)
+                if found >= 0:
+                    self.resyncs += 1
+                    cursor = found
+            chunk = rx[cursor:cursor + hmi.FRAME_LEN]
             out.append(chunk if len(chunk) == hmi.FRAME_LEN else None)
+            cursor += hmi.FRAME_LEN
         return out
 
     def _reply(self, sent: bytes, got: bytes | None) -> int | str | None:
