@@ -77,7 +77,7 @@ SIM_PARAMS = ParamTable([
               choices=('6.0', '7.4'), read_only=True),
     ParamSpec('servo_gain', 100.0, 'servo loop: motor speed demand per rad of position '
               'error, 1/s', (1.0, 400.0), read_only=True),
-    ParamSpec('solver_iterations', 20, 'pybullet constraint-solver iterations per step',
+    ParamSpec('solver_iterations', 10, 'pybullet constraint-solver iterations per step',
               (1, 500), read_only=True),
     ParamSpec('accel_bias_std', _IMU.accel_bias_std, 'accelerometer bias sigma per axis, '
               'm/s^2 (datasheet raw 0 g offset: 0.39)', (0.0, 10.0), read_only=True),

@@ -81,7 +81,7 @@ class SimConfig:
     bus_baud: int = 19200
     servo_voltage: str = '7.4'
     servo_gain: float = 100.0
-    solver_iterations: int = 20
+    solver_iterations: int = 10
     imu: ImuNoise = field(default_factory=ImuNoise)
     mag_field: tuple[float, float, float] = MAG_FIELD_WORLD
     options: ScenarioOptions = field(default_factory=ScenarioOptions)

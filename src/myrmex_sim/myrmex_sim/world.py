@@ -265,7 +265,7 @@ class World:
     """
 
     def __init__(self, physics_rate: int, gui: bool = False,
-                 solver_iterations: int = 20) -> None:
+                 solver_iterations: int = 10) -> None:
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self.client < 0:
             msg = 'pybullet: cannot connect (is a GUI available?)'
