@@ -70,3 +70,28 @@ def test_model_servo_zero_is_applied():
     for name, q in zip(model.joint_names, model.q_stand.reshape(-1), strict=True):
         low, high = cal.by_name[name].servo_limits()
         assert low < q < high, name
+
+
+yaml_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-5, 300) | st.floats(allow_nan=True)
+    | st.text(max_size=5),
+    lambda children: st.lists(children, max_size=4)
+    | st.dictionaries(st.sampled_from(['hmi', 'joints', 'servo_id', 'offset', 'direction',
+                                       'ticks_per_rad', 'center', 'tick_min', 'tick_max',
+                                       *JOINT_NAMES[:3]]), children, max_size=5),
+    max_leaves=20)
+
+
+@given(yaml_values)
+def test_fuzz_calibration_file(tmp_path_factory, doc):
+    import yaml
+
+    from myrmex_hw.imu_calibration import load_imu_calibration
+
+    f = tmp_path_factory.mktemp('cal') / 'cal.yaml'
+    f.write_text(yaml.safe_dump(doc))
+    for load in (lambda: load_calibration(f, 'hmi'), lambda: load_imu_calibration(f)):
+        try:
+            load()
+        except CalibrationError:
+            pass

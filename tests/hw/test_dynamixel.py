@@ -162,3 +162,22 @@ def test_reader_recovers_after_garbage(garbage, servo_id, tick):
     reader = dxl.PacketReader()
     got = reader.feed(garbage + b'\x00' * 20 + pkt)
     assert got[-1] == dxl.decode_packet(pkt)
+
+
+@given(st.binary(max_size=40))
+def test_fuzz_unstuff(region):
+    try:
+        out = dxl.unstuff(region)
+    except DynamixelProtocolError:
+        return
+    assert dxl.stuff(out) == region
+
+
+@given(st.binary(max_size=200), st.integers(0, 8))
+def test_fuzz_fast_sync_status(data, length):
+    try:
+        blocks = dxl.parse_fast_sync_status(data, length)
+    except DynamixelProtocolError:
+        return
+    assert dxl.crc16(data[:-2]) == data[-2] | data[-1] << 8
+    assert all(len(d) == length for _, d in blocks.values())

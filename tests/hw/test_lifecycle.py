@@ -104,3 +104,23 @@ def test_emulated_hardware_graph(rclpy_context, launch_nodes):
     launch_nodes(nodes, namespace='/hwtest', wait_topics=['joint_states', 'imu/data_raw'])
     assert rclpy_context.spin_until(lambda: len(states) > 5 and len(imu) > 50, 15.0)
     assert len(states[-1].name) == 18
+
+
+def test_mock_protocol_follows_commands(rclpy_context):
+    from myrmex_hw.calibration import JOINT_NAMES
+
+    node = bridge(rclpy_context, protocol='mock', port='none')
+    states: list[JointState] = []
+    probe = rclpy_context.node('probe')
+    probe.create_subscription(JointState, 'joint_states', states.append,
+                              qos_profile_sensor_data)
+    pub = probe.create_publisher(JointState, 'joint_commands', 10)
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+
+    def there():
+        pub.publish(JointState(name=list(JOINT_NAMES), position=[0.2] * 18))
+        return bool(states) and all(abs(p - 0.2) < 2e-3 for p in states[-1].position)
+
+    assert rclpy_context.spin_until(there, 10.0)
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
