@@ -131,7 +131,7 @@ class ServoBank:
             the new set-points, rad, shape ``(n,)`` (a view; do not modify).
         """
         step = self.spec.no_load_speed * dt
-        delta = np.clip(self.target - self.setpoint, -step, step)
+        delta = np.minimum(np.maximum(self.target - self.setpoint, -step), step)
         self.setpoint += delta
         self.rate = delta / dt
         return self.setpoint
@@ -148,7 +148,7 @@ class ServoBank:
         """
         v = self.rate + gain * (self.setpoint - np.asarray(q, dtype=np.float64))
         limit = self.spec.no_load_speed
-        return np.clip(v, -limit, limit)
+        return np.minimum(np.maximum(v, -limit), limit)
 
     def quantise(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Positions ``q`` (rad) rounded to the read-back resolution."""

@@ -316,7 +316,7 @@ class Simulator:
 
     def step(self) -> None:
         """Advance one physics step."""
-        q, _, _ = self.robot.joint_states()
+        q = self.robot.joint_positions()
         if self.bus is not None:
             for j in self.bus.advance(self.t):
                 self.servos.command(np.array([j]), self._pending[j:j + 1])

@@ -156,6 +156,11 @@ class RobotBody:
             targetVelocities=velocity.tolist(), forces=[torque] * len(self._joint_list),
             physicsClientId=self.client)
 
+    def joint_positions(self) -> NDArray[np.float64]:
+        """Joint positions, rad, ``(18,)``."""
+        states = pb.getJointStates(self.body, self._joint_list, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
     def joint_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                     NDArray[np.float64]]:
         """Positions (rad), velocities (rad/s) and motor torques (N·m), each ``(18,)``."""
