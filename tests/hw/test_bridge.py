@@ -143,3 +143,34 @@ def test_worker_survives_port_loss_and_filters_jumps():
 def test_cycle_result_defaults():
     r = CycleResult()
     assert r.positions == {} and r.timeouts == [] and r.errors == {}
+
+
+class RefusingBus(MockServoBus):
+    """A bus whose codec refuses one cycle's frame."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.n = 0
+
+    def cycle(self, targets):
+        self.n += 1
+        if self.n == 2:
+            from myrmex_hw.errors import HmiProtocolError
+
+            msg = 'HMI position of servo 1 must be 0..65535, got 70000'
+            raise HmiProtocolError(msg)
+        return super().cycle(targets)
+
+
+def test_worker_survives_a_codec_error():
+    cal = load_calibration(None, 'mock')
+    bus = RefusingBus(cal.ids, 2048)
+    bus.open()
+    worker = BusWorker(bus, cal, lambda: None, period=0.01)
+    worker.start()
+    try:
+        items = drain(worker, 6)
+    finally:
+        worker.stop()
+    assert [i.kind for i in items if isinstance(i, WorkerEvent)] == ['error']
+    assert worker.failures == 1 and sum(isinstance(i, JointSample) for i in items) == 5

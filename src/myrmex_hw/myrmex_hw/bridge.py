@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from myrmex_hw.bus import CycleResult, ServoBus
 from myrmex_hw.calibration import JOINT_NAMES, ServoCalibration
-from myrmex_hw.errors import CalibrationError, TransportError
+from myrmex_hw.errors import CalibrationError, HwError, TransportError
 
 __all__ = ['BusWorker', 'CommandGate', 'GateDecision', 'JointSample', 'WorkerEvent']
 
@@ -206,6 +206,7 @@ class BusWorker:
         self.errors: dict[int, int] = dict.fromkeys(calibration.ids, 0)
         self.implausible = 0
         self.reconnects = 0
+        self.failures = 0
         self.connected = True
         self.last_error = ''
         self._release = threading.Event()
@@ -254,6 +255,13 @@ class BusWorker:
                 self.last_error = str(exc)
                 self._last.clear()
                 self._put(WorkerEvent('lost', str(exc)))
+                continue
+            except HwError as exc:
+                # A codec refused a frame: nothing was sent for it. Report, keep cycling.
+                self.failures += 1
+                self.last_error = str(exc)
+                self._put(WorkerEvent('error', str(exc)))
+                self._stop.wait(0.1)
                 continue
             self.cycles += 1
             self._put(self._sample(result, time.monotonic()))

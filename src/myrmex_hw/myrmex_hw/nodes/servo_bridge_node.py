@@ -292,6 +292,9 @@ class ServoBridgeNode(LifecycleNode):
             self._lost = True
             self.get_logger().error(f'servo bus lost, reconnecting: {event.detail}',
                                     throttle_duration_sec=2.0)
+        elif event.kind == 'error':
+            self.get_logger().error(f'bus cycle failed: {event.detail}',
+                                    throttle_duration_sec=2.0)
         elif event.kind == 'reconnected':
             self._lost = False
             self.get_logger().info(f'servo bus reconnected: {event.detail}')
@@ -338,6 +341,7 @@ class ServoBridgeNode(LifecycleNode):
         if worker is not None:
             values['cycles'] = str(worker.cycles)
             values['reconnects'] = str(worker.reconnects)
+            values['cycle_failures'] = str(worker.failures)
             values['implausible_readings'] = str(worker.implausible)
             for joint in self.calibration:
                 n = worker.timeouts.get(joint.servo_id, 0)
