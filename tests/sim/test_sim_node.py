@@ -133,7 +133,8 @@ def test_sim_process_speaks_ros(launch_nodes: Any, rclpy_context: Any) -> None:
     h = rclpy_context
     probe = Probe(h, namespace='/robot')
     graph = launch_nodes([NodeLaunch('myrmex_sim', 'sim', 'sim', ('sim.yaml',),
-                                     {'real_time': True, 'real_time_factor': 2.0})],
+                                     {'real_time': True, 'real_time_factor': 2.0,
+                                      'use_sim_time': True})],
                          '/robot', wait_topics=['joint_states', 'imu/data_raw', 'imu/mag'])
     wanted = ['joint_states', 'imu/data_raw', 'imu/mag', 'sim/ground_truth',
               'sim/foot_contacts', '/clock']
