@@ -124,3 +124,10 @@ def test_mock_protocol_follows_commands(rclpy_context):
 
     assert rclpy_context.spin_until(there, 10.0)
     assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+
+
+def test_configure_fails_on_bad_robot_description(rclpy_context, capfd):
+    node = bridge(rclpy_context, protocol='mock', robot_description_file='/nonexistent.yaml')
+    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+    assert 'configure failed: robot description: cannot read /nonexistent.yaml' in (
+        capfd.readouterr().err)
