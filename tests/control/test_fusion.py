@@ -124,7 +124,14 @@ def test_static_tilt_converges_with_bias_from_a_wrong_start(roll, pitch, yaw):
     err = tilt_errors_deg(est, s.q)
     last = s.t >= 30.0
     assert err[last].max() < 0.5, f'static tilt error {err[last].max():.3f} deg'
-    np.testing.assert_allclose(flt.bias, BIAS, atol=2e-3)
+    # the bias about the horizontal axes is learnt from gravity within seconds; about the
+    # vertical only from the field, with the deliberately slow ki_mag
+    up = quat_to_matrix(s.q[-1])[2]
+    def horizontal(b):
+        b = np.asarray(b)
+        return b - np.dot(b, up) * up
+    np.testing.assert_allclose(horizontal(flt.bias), horizontal(BIAS), atol=2e-3)
+    assert abs(np.dot(flt.bias - np.asarray(BIAS), up)) < 0.02  # time constant ~1/ki_mag
     heading = np.degrees(angle_between(est[-1], s.q[-1]))
     assert heading < 1.0
 

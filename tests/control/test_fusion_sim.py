@@ -2,13 +2,18 @@
 
 Real parts only: the ``sim`` process (pybullet, noisy and biased IMU model) and the
 ``imu_fusion`` process talk over DDS; the probe compares ``imu/data`` with
-``sim/ground_truth`` sample by sample (matched on header stamps). The platform pitches to
-+-20 deg and rolls to +-10 deg at 10 deg/s with 2 s holds, so the run has both static tilts
-and motion.
+``sim/ground_truth`` sample by sample (matched on header stamps). The sim runs in lockstep
+with the probe as its controller: at every 0.25 s stop the probe sends the (constant)
+standing joint command only once ``imu_fusion`` has answered every IMU sample up to the stop,
+so the result does not depend on how loaded the machine is (a process starved of CPU for
+half a second would otherwise lose gyro samples, which no filter can make up for). The
+platform pitches to +-20 deg and rolls to +-10 deg at 10 deg/s with 1.5 s holds, so the run
+has both static tilts and motion.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -18,6 +23,7 @@ from myrmex_control.bringup.graph import NodeLaunch, build_graph
 from myrmex_control.quaternion import quat_to_euler, tilt_between
 
 pytestmark = pytest.mark.integration
+LOG = logging.getLogger(__name__)
 
 FUSION = NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',),
                     {'use_sim_time': True})
@@ -30,10 +36,17 @@ def _stamp(header) -> float:
 def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import Imu
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
 
-    nodes = [*build_graph('sim', scenario='platform6', control=False), FUSION]
-    graph = launch_nodes(nodes, wait_topics=['imu/data', 'sim/ground_truth'], timeout=60.0)
+    from myrmex_kinematics import JOINT_NAMES, load_model
+
+    sim = {'lockstep': True, 'lockstep_period': 0.25, 'lockstep_timeout': 30.0,
+           'platform_hold': 1.5}
+    nodes = [*build_graph('sim', scenario='platform6', control=False,
+                          overrides={'sim': sim}), FUSION]
+    graph = launch_nodes(nodes, wait_topics=['imu/data_raw', 'sim/ground_truth', '/clock'],
+                         timeout=60.0)
     probe = rclpy_context.node('fusion_truth_probe')
     deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
     truth: dict[int, list[float]] = {}
@@ -49,8 +62,22 @@ def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
 
     probe.create_subscription(Odometry, 'sim/ground_truth', on_truth, deep)
     probe.create_subscription(Imu, 'imu/data', on_est, deep)
-    # the Fig. 10 profile lasts 2 + 6 x (slew + 2 s hold) = about 32 s of sim time
-    assert rclpy_context.spin_until(lambda: bool(est) and est[-1][0] > 33.0, timeout=150.0), (
+    pub_cmd = probe.create_publisher(JointState, 'joint_commands', deep)
+    stand = [float(x) for x in load_model().q_stand.reshape(18)]
+    sent = [-1.0]
+
+    def on_clock(m) -> None:
+        t_stop = m.clock.sec + 1e-9 * m.clock.nanosec
+        caught_up = t_stop < 0.02 or (est and est[-1][0] >= t_stop - 0.0101)
+        if caught_up and t_stop > sent[0]:
+            cmd = JointState(name=list(JOINT_NAMES), position=stand)
+            cmd.header.stamp = m.clock
+            pub_cmd.publish(cmd)
+            sent[0] = t_stop
+
+    probe.create_subscription(Clock, '/clock', on_clock, deep)
+    # the Fig. 10 profile lasts 2 s + 12 s of slews at 10 deg/s + 6 holds of 1.5 s = 23 s
+    assert rclpy_context.spin_until(lambda: bool(est) and est[-1][0] > 24.0, timeout=200.0), (
         f'sim time reached {est[-1][0] if est else None}\n{graph.log[-2000:]}')
     graph.check()
 
@@ -62,6 +89,7 @@ def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
                          *np.degrees(quat_to_euler(q_true)[:2])))
     data = np.array(rows)
     assert len(data) > 1500, len(data)
+    gaps = int(np.sum(np.diff(data[:, 0]) > 0.015))
     t, err, roll, pitch = data.T
     rate = np.abs(np.gradient(np.hypot(roll, pitch), t))
     static = rate < 0.05  # deg/s: holds at 0, +-20 deg pitch and +-10 deg roll
@@ -70,6 +98,8 @@ def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
     static_max = float(np.max(err[static]))
     moving_rms = float(np.sqrt(np.mean(err[moving] ** 2)))
     summary = (f'static tilt error max {static_max:.3f} deg (n={static.sum()}), '
-               f'moving RMS {moving_rms:.3f} deg (n={moving.sum()}), max {err.max():.3f} deg')
+               f'moving RMS {moving_rms:.3f} deg (n={moving.sum()}), max {err.max():.3f} deg, '
+               f'{gaps} gaps in imu/data')
+    LOG.info(summary)
     assert static_max <= 0.5, summary
     assert moving_rms <= 1.0, summary

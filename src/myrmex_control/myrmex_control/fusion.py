@@ -58,6 +58,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 STANDARD_GRAVITY = 9.80665
+HEADING_LEARN_LIMIT = math.sin(math.radians(5.0))  # larger heading errors teach no bias
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,8 @@ class FusionConfig:
 
     Attributes:
         kp: proportional gain, rad/s per rad of attitude error.
-        ki: integral gain (gyro bias), rad/s^2 per rad of error; 0 disables bias estimation.
+        ki: integral gain (gyro bias) of the tilt error, rad/s^2 per rad; 0 disables it.
+        ki_mag: integral gain of the heading error (the bias about the vertical).
         mag_gain: weight of the magnetometer (heading) error relative to the accelerometer's.
         accel_gate_low: relative deviation ``| |a| - g | / g`` below which the accelerometer
             correction has full weight.
@@ -79,16 +81,18 @@ class FusionConfig:
 
     kp: float = 1.0
     ki: float = 0.3
+    ki_mag: float = 0.02
     mag_gain: float = 1.0
     accel_gate_low: float = 0.1
     accel_gate_high: float = 0.3
     bias_limit: float = 0.2
-    max_dt: float = 0.5
+    max_dt: float = 0.1
     gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
         checks = {
-            'kp': self.kp >= 0.0, 'ki': self.ki >= 0.0, 'mag_gain': self.mag_gain >= 0.0,
+            'kp': self.kp >= 0.0, 'ki': self.ki >= 0.0, 'ki_mag': self.ki_mag >= 0.0,
+            'mag_gain': self.mag_gain >= 0.0,
             'accel_gate_low': self.accel_gate_low >= 0.0,
             'accel_gate_high': self.accel_gate_high > self.accel_gate_low,
             'bias_limit': self.bias_limit > 0.0, 'max_dt': self.max_dt > 0.0,
@@ -255,6 +259,8 @@ class MahonyFilter:
         R = quat_to_matrix(self.q)
         up_est = R[2]  # the world vertical seen in the body frame
         error = np.zeros(3)
+        heading_error = np.zeros(3)
+        learn_heading = False
         weight = 0.0
         if accel_ok:
             assert a is not None
@@ -272,14 +278,21 @@ class MahonyFilter:
                 # Heading only: the horizontal field seen in the world should point north
                 # (+y). Its error (h_xy x north) is about the vertical, sin(heading error)
                 # whatever the field's inclination, and never tilts the estimate.
-                error += cfg.mag_gain * (h[0] / horizontal) * up_est
+                sin_heading = h[0] / horizontal
+                heading_error = cfg.mag_gain * sin_heading * up_est
+                # A large heading error is a transient (start, disturbed field), not bias.
+                learn_heading = abs(sin_heading) < HEADING_LEARN_LIMIT
                 mag_used = True
             else:
                 mag_rejected = True
 
-        if cfg.ki > 0.0:
-            self.bias = np.clip(self.bias - cfg.ki * error * dt, -cfg.bias_limit, cfg.bias_limit)
-        omega = w - self.bias + cfg.kp * error
+        # The heading error feeds the bias with its own, smaller gain: about an axis that
+        # is vertical now but tilts with the body later, a bias learnt from a lagging or
+        # disturbed field would otherwise turn into a tilt error.
+        if cfg.ki > 0.0 or cfg.ki_mag > 0.0:
+            db = cfg.ki * error + (cfg.ki_mag * heading_error if learn_heading else 0.0)
+            self.bias = np.clip(self.bias - db * dt, -cfg.bias_limit, cfg.bias_limit)
+        omega = w - self.bias + cfg.kp * (error + heading_error)
         q = quat_multiply(self.q, quat_from_rotvec(omega * dt))
         self.q = q / np.linalg.norm(q)
         self.status = FusionStatus(initialized=True, reinitialized=False, accel_weight=weight,

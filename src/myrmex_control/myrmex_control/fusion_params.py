@@ -24,6 +24,9 @@ TABLE = ParamTable([
               'accelerometer/gyro crossover is about 1/kp s', (0.0, 20.0)),
     ParamSpec('ki', 0.3, 'integral gain of the gyro-bias estimate (rad/s^2 per rad); '
               '0 disables bias estimation', (0.0, 5.0)),
+    ParamSpec('ki_mag', 0.02, 'integral gain of the heading (magnetometer) error, i.e. of '
+              'the bias about the vertical; small, so that a lagging or disturbed field '
+              'cannot bias the tilt', (0.0, 5.0)),
     ParamSpec('use_mag', True, 'correct the heading with imu/mag (false: 6-DoF, heading drifts)'),
     ParamSpec('mag_gain', 1.0, 'weight of the heading (magnetometer) error relative to the '
               'tilt error', (0.0, 10.0)),
@@ -32,7 +35,7 @@ TABLE = ParamTable([
     ParamSpec('accel_gate_high', 0.3, 'relative deviation from which the accelerometer is '
               'ignored (weight falls linearly in between)', (0.0, 5.0)),
     ParamSpec('bias_limit', 0.2, 'bound of each gyro-bias component (rad/s)', (0.001, 2.0)),
-    ParamSpec('max_dt', 0.5, 'longest gap between imu/data_raw stamps that is integrated (s); '
+    ParamSpec('max_dt', 0.1, 'longest gap between imu/data_raw stamps that is integrated (s); '
               'a longer gap re-initialises the attitude from accel + mag', (0.005, 10.0)),
     ParamSpec('mag_timeout', 0.1, 'imu/mag samples further than this from the imu/data_raw '
               'stamp are not used (s)', (0.0, 10.0)),
@@ -54,6 +57,7 @@ def config_from_params(values: Mapping[str, Any]) -> FusionConfig:
     return FusionConfig(
         kp=float(values['kp']),
         ki=float(values['ki']),
+        ki_mag=float(values['ki_mag']),
         mag_gain=float(values['mag_gain']),
         accel_gate_low=float(values['accel_gate_low']),
         accel_gate_high=float(values['accel_gate_high']),

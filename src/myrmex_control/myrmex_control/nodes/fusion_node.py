@@ -1,7 +1,8 @@
 """``imu_fusion``: rclpy adapter over :class:`myrmex_control.fusion.MahonyFilter`.
 
 Subscribes ``imu/data_raw`` (sensor_msgs/Imu, no orientation) and ``imu/mag``
-(sensor_msgs/MagneticField), both with the sensor-data QoS. Publishes ``imu/data``
+(sensor_msgs/MagneticField), both with the sensor-data QoS (best effort, volatile) and a
+history of 200 samples (2 s) instead of 5. Publishes ``imu/data``
 (sensor_msgs/Imu: the raw message with ``orientation`` = ``q_world_imu`` in ENU,
 ``orientation_covariance`` filled, ``angular_velocity`` bias-corrected) for every accepted
 raw sample, with the raw sample's header, and ``/diagnostics`` every ``diagnostics_period``.
@@ -35,6 +36,7 @@ from myrmex_control.quaternion import quat_to_euler
 from myrmex_kinematics.params import ParameterConfigError
 
 NOMINAL_DT = 0.01  # s, the IMU board's 100 Hz; used only for the very first sample
+SENSOR_DEPTH = 200  # samples kept for the callback: 2 s at 100 Hz
 
 
 def _stamp_s(header: Any) -> float:
@@ -59,8 +61,13 @@ class ImuFusionNode(Node):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(Imu, 'imu/data', reliable)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        self.create_subscription(Imu, 'imu/data_raw', self._on_raw, qos_profile_sensor_data)
-        self.create_subscription(MagneticField, 'imu/mag', self._on_mag, qos_profile_sensor_data)
+        # The sensor-data profile (best effort, volatile) with a deeper history: a process
+        # starved of CPU for a moment must not lose gyro samples, which nothing can replace.
+        sensor = QoSProfile(depth=SENSOR_DEPTH, reliability=qos_profile_sensor_data.reliability,
+                            durability=qos_profile_sensor_data.durability,
+                            history=qos_profile_sensor_data.history)
+        self.create_subscription(Imu, 'imu/data_raw', self._on_raw, sensor)
+        self.create_subscription(MagneticField, 'imu/mag', self._on_mag, sensor)
         self.create_timer(float(self._params['diagnostics_period']), self._on_diagnostics)
         self.get_logger().info(
             f'imu_fusion: Mahony kp {self._params["kp"]}, ki {self._params["ki"]}, '
