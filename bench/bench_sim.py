@@ -65,6 +65,77 @@ def bench_core(seconds: float) -> None:
               f'{steps / wall:.0f} steps/s, real-time factor {steps * sim.dt / wall:.1f}x\n')
 
 
+def bench_fidelity() -> None:
+    import math
+
+    import numpy as np
+
+    from myrmex_sim.imu import GRAVITY
+    from myrmex_sim.robot import JOINT_NAMES, load_robot_info
+    from myrmex_sim.sim import SimConfig, Simulator
+    from myrmex_sim.world import quat_to_matrix
+
+    robot = load_robot_info()
+    with Simulator(SimConfig(seed=4), robot) as sim:
+        sim.advance(400)
+        z, ea, eg = [], [], []
+        sim.imu()
+        for _ in range(300):
+            sim.advance(4)
+            gt = sim.ground_truth()
+            r = sim.imu()
+            z.append(gt.position[2])
+            R = quat_to_matrix(gt.orientation)
+            ea.append(r.accel - R.T @ np.array([0.0, 0.0, GRAVITY]))
+            eg.append(r.gyro - gt.angular)
+        heights = np.array(z)
+        q_err = np.abs(sim.joint_state().position - robot.q_stand).max()
+        OUT.write(f'standing on flat ground (no commands): body height {heights.mean() * 1e3:.2f}'
+                  f' mm (start {sim.stand_height * 1e3:.2f} mm), peak-to-peak over 3 s '
+                  f'{np.ptp(heights) * 1e3:.3f} mm, max joint error {math.degrees(q_err):.2f} '
+                  f'deg\n')
+        noise = sim.imu_sensor.noise
+        sa = np.sqrt(noise.accel_sigma() ** 2 + noise.accel_lsb ** 2 / 12)
+        sg = math.sqrt(noise.gyro_sigma() ** 2 + noise.gyro_lsb ** 2 / 12)
+        OUT.write('raw IMU minus ground truth over 3 s: accel std '
+                  + ' '.join(f'{v * 1e3:.1f}' for v in np.std(ea, axis=0))
+                  + ' mm/s^2 (model ' + ' '.join(f'{v * 1e3:.1f}' for v in sa)
+                  + '), gyro std ' + ' '.join(f'{math.degrees(v):.3f}' for v in np.std(eg, axis=0))
+                  + f' deg/s (model {math.degrees(sg):.3f})\n')
+    with Simulator(SimConfig(noise=False), robot) as sim:
+        sim.advance(200)
+        lift = robot.q_stand.copy()
+        lift[JOINT_NAMES.index('leg2_femur')] -= 0.6
+        sim.command_array(lift)
+        sim.advance(200)
+        j = JOINT_NAMES.index('leg2_tibia')
+        lift[j] += 0.4
+        sim.command_array(lift)
+        peak, reached = 0.0, None
+        for k in range(200):
+            sim.step()
+            q, qd, _ = sim.robot.joint_states()
+            peak = max(peak, abs(qd[j]))
+            if reached is None and abs(q[j] - lift[j]) < 0.005:
+                reached = (k + 1) * sim.dt
+        OUT.write(f'0.4 rad tibia step in the air: peak speed {peak:.2f} rad/s (limit '
+                  f'{sim.servos.spec.no_load_speed:.2f}), within 0.005 rad after '
+                  f'{(reached or math.nan) * 1e3:.0f} ms (ideal '
+                  f'{0.4 / sim.servos.spec.no_load_speed * 1e3:.0f} ms)\n')
+    with Simulator(SimConfig(scenario='platform6', noise=False), robot) as sim:
+        errors = []
+        for t, pitch, roll in ((5.0, 20.0, 0.0), (11.0, -20.0, 0.0), (18.0, 0.0, 10.0),
+                               (22.0, 0.0, -10.0)):
+            sim.advance(round(t / sim.dt) - sim.steps)
+            sim.imu()
+            sim.advance(4)
+            ax, ay, az = sim.imu().accel
+            errors.append(max(abs(math.degrees(math.atan2(-ax, math.hypot(ay, az))) - pitch),
+                              abs(math.degrees(math.atan2(ay, az)) - roll)))
+        OUT.write(f'platform6 (robot holding q_stand): IMU tilt vs script at the four '
+                  f'holds, max error {max(errors):.2f} deg\n')
+
+
 def bench_node(seconds: float, lockstep: bool) -> None:
     import rclpy
     from rclpy.node import Node
@@ -150,6 +221,7 @@ def bench_node(seconds: float, lockstep: bool) -> None:
 def main() -> int:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
     OUT.write(f'machine load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs\n')
+    bench_fidelity()
     bench_core(min(seconds, 5.0))
     bench_node(seconds, lockstep=False)
     bench_node(seconds, lockstep=True)
