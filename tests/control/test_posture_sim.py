@@ -41,8 +41,8 @@ def drive(rclpy_context: Any, graph: Any, schedule: Any, seconds: float) -> Expe
 
 def sim_graph(scenario: str, period: float, gait: bool) -> list:
     nodes = build_graph('sim', scenario=scenario, overrides={
-        'sim': {'lockstep': True, 'lockstep_period': period},
-        'posture_controller': {'period': period}})
+        'sim': {'lockstep': True, 'lockstep_period': period, 'real_time': True},
+        'posture_controller': {'period': period, 'wait_for_inputs': 0.5}})
     drop = {'description_publisher'} | (set() if gait else {'gait_planner'})
     return [n for n in nodes if n.name not in drop]
 

@@ -17,4 +17,5 @@ posture_controller:
     joint_states_timeout: 0.1
     gait_timeout: 0.5
     body_pose_timeout: 0.0
+    wait_for_inputs: 0.0     # s of wall time a tick may wait for stale inputs (lockstep sim)
     max_backoff: 4

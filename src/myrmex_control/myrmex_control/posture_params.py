@@ -52,6 +52,9 @@ TABLE = ParamTable([
               '(s); 0: never', (0.0, 10.0)),
     ParamSpec('body_pose_timeout', 0.0, 'body_pose older than this falls back to the default '
               'reference (s); 0: never', (0.0, 1000.0)),
+    ParamSpec('wait_for_inputs', 0.0, 'wall seconds a timer tick may wait for stale imu/data '
+              'or joint_states before holding (for lockstep simulation); 0: never wait',
+              (0.0, 5.0)),
     ParamSpec('max_backoff', 4, 'halvings of an infeasible stance step before holding',
               (0, 10)),
 ], cross_checks=[_check_gain_stability])

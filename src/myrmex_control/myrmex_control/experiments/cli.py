@@ -33,7 +33,10 @@ from myrmex_control.experiments.spec import EXPERIMENTS, WALK_SPEED, Experiment,
 
 __all__ = ['main', 'run_experiment']
 
-SIM_LOCKSTEP = {'lockstep': True}
+# Lockstep makes the sim wait for every controller tick; pacing it to the wall clock as well
+# gives the nodes outside the lockstep (imu_fusion, gait_planner, the driver) time to keep up
+# on a loaded machine, so that a tick never sees inputs gone stale for lack of CPU.
+SIM_LOCKSTEP = {'lockstep': True, 'real_time': True, 'real_time_factor': 1.0}
 
 
 def _out(text: str) -> None:

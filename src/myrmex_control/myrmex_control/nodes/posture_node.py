@@ -8,19 +8,24 @@ Subscribes ``imu/data``, ``joint_states`` (sensor QoS), ``gait/swing_targets``,
 
 A tick runs on a timer of period ``period`` on the node clock (sim time under
 ``use_sim_time``), or, with ``tick_source: imu``, on every ``imu/data`` sample (for a control
-rate equal to the IMU rate with the least latency). The clock is read once per tick.
+rate equal to the IMU rate with the least latency). The clock is read once per tick. With
+``wait_for_inputs`` > 0 a timer tick whose ``imu/data`` or ``joint_states`` is stale waits up
+to that many wall seconds for them (meant for the simulator's lockstep mode, where sim time
+stands still until the tick's command); its stamp stays the tick time.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -69,6 +74,7 @@ class PostureControllerNode(Node):
         self._js_positions = np.full(18, math.nan)
         self._ticks = 0
         self._last_status_log = ''
+        self._pending: Any = None  # (tick time, wall deadline) of a tick waiting for inputs
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_cmd = self.create_publisher(JointState, 'joint_commands', reliable)
@@ -85,6 +91,11 @@ class PostureControllerNode(Node):
         self._timer = None
         if self._params['tick_source'] == 'timer':
             self._timer = self.create_timer(float(self._params['period']), self._on_timer)
+        # Wall-clock check of a tick waiting for inputs (wait_for_inputs), so that it runs
+        # at its deadline even if no input ever arrives.
+        self._wait_timer = self.create_timer(0.02, self._retry_pending,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._wait_timer.cancel()
         self.get_logger().info(
             f'posture controller: period {self._params["period"]} s, '
             f'wbk_form {self._params["wbk_form"]}, k_pitch {self._params["k_pitch"]}, '
@@ -108,7 +119,9 @@ class PostureControllerNode(Node):
         self._latest['imu'] = ImuAttitude(_stamp_s(msg.header), roll, pitch)
         self._stamps_ns['imu'] = _stamp_ns(msg.header)
         if self._params['tick_source'] == 'imu':
-            self._tick()
+            self._tick(self.get_clock().now())
+        else:
+            self._retry_pending()
 
     def _on_joint_states(self, msg: JointState) -> None:
         for name, pos in zip(msg.name, msg.position, strict=False):
@@ -119,6 +132,7 @@ class PostureControllerNode(Node):
             self._latest['joint_states'] = JointSample(
                 _stamp_s(msg.header), self._js_positions.reshape(6, 3).copy())
             self._stamps_ns['joint_states'] = _stamp_ns(msg.header)
+            self._retry_pending()
 
     def _on_swing(self, msg: JointState) -> None:
         targets = dict(zip(msg.name, (float(p) for p in msg.position), strict=False))
@@ -146,10 +160,40 @@ class PostureControllerNode(Node):
     # -- the tick
 
     def _on_timer(self) -> None:
-        self._tick()
-
-    def _tick(self) -> None:
         now = self.get_clock().now()
+        wait = float(self._params['wait_for_inputs'])
+        if self._pending is not None:
+            self._tick(self._pending[0])  # the previous tick waited a whole period: run it
+            self._pending = None
+        if wait > 0.0 and not self._inputs_fresh(now.nanoseconds * 1e-9):
+            # Under lockstep the sim holds its time until this tick's command, so waiting a
+            # little (wall time) for imu/data or joint_states of this tick costs nothing and
+            # keeps the result independent of how fast the other processes run.
+            self._pending = (now, time.monotonic() + wait)
+            self._wait_timer.reset()
+            return
+        self._tick(now)
+
+    def _inputs_fresh(self, t: float) -> bool:
+        cfg = self._core.config
+        for key, timeout in (('imu', cfg.imu_timeout),
+                             ('joint_states', cfg.joint_states_timeout)):
+            sample = self._latest[key]
+            if sample is None or (timeout > 0.0 and t - sample.stamp > timeout):
+                return False
+        return True
+
+    def _retry_pending(self) -> None:
+        if self._pending is None:
+            self._wait_timer.cancel()
+            return
+        now, deadline = self._pending
+        if self._inputs_fresh(now.nanoseconds * 1e-9) or time.monotonic() >= deadline:
+            self._pending = None
+            self._wait_timer.cancel()
+            self._tick(now)
+
+    def _tick(self, now: Any) -> None:
         t = now.nanoseconds * 1e-9
         inputs = PostureInputs(**self._latest)
         stamps_ns = dict(self._stamps_ns)

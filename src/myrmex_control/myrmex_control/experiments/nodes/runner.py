@@ -40,6 +40,8 @@ def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Map
     """The processes of one run."""
     merged: dict[str, dict[str, Any]] = {k: dict(v) for k, v in overrides.items()}
     merged.setdefault('sim', {}).update(sim)
+    # In lockstep a tick may wait for its inputs (sim time stands still meanwhile).
+    merged.setdefault('posture_controller', {}).setdefault('wait_for_inputs', 0.5)
     nodes = build_graph('sim', namespace, scenario, overrides=merged)
     nodes = [n for n in nodes if n.name != 'description_publisher']
     if not gait:
