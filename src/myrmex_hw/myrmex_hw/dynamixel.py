@@ -112,6 +112,8 @@ def crc16(data: bytes, crc: int = 0) -> int:
 
 def stuff(region: bytes) -> bytes:
     """Insert ``FD`` after every ``FF FF FD`` of the INST..PARAM region."""
+    if b'\xff\xff\xfd' not in region:
+        return bytes(region)
     out = bytearray()
     for b in region:
         out.append(b)
@@ -127,6 +129,8 @@ def unstuff(region: bytes) -> bytes:
     Raises:
         DynamixelProtocolError: an ``FF FF FD`` is not followed by the stuffing ``FD``.
     """
+    if b'\xff\xff\xfd' not in region:
+        return bytes(region)
     out = bytearray()
     i = 0
     n = len(region)
