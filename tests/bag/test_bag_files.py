@@ -177,3 +177,24 @@ def test_metadata_round_trip(profiles: list[dict[str, object]], start: int, span
                        starting_time_ns=start, duration_ns=span, message_count=3)
     again = BagMetadata.from_dict(yaml.safe_load(meta.to_yaml()))
     assert again == meta
+
+
+def test_parameter_snapshots_are_in_every_file_and_survive_a_cut(tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag, StorageOptions(max_bagfile_size=5000, chunk_size=1024))
+    writer.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', [])
+    writer.add_parameters('/robot1/posture_controller', {'k_pitch': 0.25, 'wbk_form': 'exact',
+                                                         'period': 0.075}, 42)
+    for i in range(300):
+        writer.write('/cmd_vel', serialized('/cmd_vel', i), 10**9 + i)
+    writer.add_parameters('/robot1/posture_controller', {'k_pitch': 0.5}, 43)
+    writer.close()
+    assert len(list(bag.glob('*.mcap'))) > 2
+    snapshots = BagReader(bag).parameter_snapshots()
+    assert snapshots == [(42, '/robot1/posture_controller',
+                          {'k_pitch': 0.25, 'wbk_form': 'exact', 'period': 0.075}),
+                         (43, '/robot1/posture_controller', {'k_pitch': 0.5})]
+    last = sorted(bag.glob('*.mcap'))[-1]
+    with open(last, 'rb') as stream:  # each file carries them (an independent reader sees them)
+        names = [m.name for m in make_reader(stream).iter_metadata()]
+    assert names.count('myrmex/parameters') == 2

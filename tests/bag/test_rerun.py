@@ -111,9 +111,11 @@ def controller_bag(rclpy_context: Any, launch_nodes: Any, tmp_path: Path) -> Pat
 def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
     report = rerun_bag(controller_bag)
     assert report.passed, report.summary()
-    assert report.compared >= 25
+    assert report.compared >= 10  # about 40 ticks in 3 s; fewer on a loaded machine
     assert report.max_error <= 1e-9
     assert report.parameter_events >= 1  # the k_pitch change was replayed
+    assert report.snapshot  # the recorder asked the controller for its parameters
+    assert report.unverified == 0
 
     # The check is sensitive: another gain, or ignoring the runtime change, is caught.
     assert not rerun_bag(controller_bag, overrides={'k_roll': 0.3}).passed

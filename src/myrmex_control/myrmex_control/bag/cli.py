@@ -90,6 +90,9 @@ def _parser() -> argparse.ArgumentParser:
     rerun.add_argument('bag')
     rerun.add_argument('--tolerance', type=float, default=1e-9, help='max |difference|, rad')
     rerun.add_argument('--namespace', default='', help='namespace the bag was recorded in')
+    rerun.add_argument('--max-unverified', type=float, default=0.0,
+                       help='fraction of recorded commands that may go unchecked because the '
+                       'bag lacks an input they used (default 0)')
     return parser
 
 
@@ -146,7 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == 'rerun':
             from .rerun import rerun_bag
 
-            report = rerun_bag(args.bag, tolerance=args.tolerance, namespace=args.namespace)
+            report = rerun_bag(args.bag, tolerance=args.tolerance, namespace=args.namespace,
+                               max_unverified=args.max_unverified)
             sys.stdout.write(report.summary() + '\n')
             return 0 if report.passed else 3
     except BagError as exc:

@@ -13,16 +13,19 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import struct
+from typing import Any
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+import yaml
 import zstandard
 
 from .errors import BagFormatError
 from .metadata import METADATA_FILE, BagMetadata, TopicInfo
 from .qos import load_profiles
+from .writer import PARAMETERS_RECORD
 
 __all__ = ['BagMessage', 'BagReader', 'FileScan', 'scan_file']
 
@@ -68,6 +71,7 @@ class FileScan:
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: list[Message] = field(default_factory=list)
+    metadata: list[Metadata] = field(default_factory=list)
     complete: bool = False
     error: str = ''
 
@@ -85,6 +89,8 @@ def scan_file(path: str | os.PathLike[str]) -> FileScan:
                     scan.channels[record.id] = record
                 elif isinstance(record, Message):
                     scan.messages.append(record)
+                elif isinstance(record, Metadata):
+                    scan.metadata.append(record)
             scan.complete = True
         except _DAMAGE as exc:
             scan.error = f'{type(exc).__name__}: {exc}'
@@ -192,6 +198,28 @@ class BagReader:
             schema = scan.schemas.get(channel.schema_id)
             yield BagMessage(channel.topic, schema.name if schema else '', bytes(message.data),
                              message.log_time, message.publish_time, message.sequence)
+
+    def parameter_snapshots(self) -> list[tuple[int, str, dict[str, Any]]]:
+        """``(time_ns, node, parameters)`` snapshots the recorder stored, oldest first."""
+        seen: set[tuple[str, str]] = set()
+        out: list[tuple[int, str, dict[str, Any]]] = []
+        for path in self.files:
+            if _has_summary(path):
+                with open(path, 'rb') as stream:
+                    records = list(make_reader(stream).iter_metadata())
+            else:
+                records = scan_file(path).metadata
+            for record in records:
+                if record.name != PARAMETERS_RECORD:
+                    continue
+                data = record.metadata
+                key = (data.get('node', ''), data.get('time_ns', ''))
+                if key in seen:
+                    continue
+                seen.add(key)
+                values = yaml.safe_load(data.get('parameters', '')) or {}
+                out.append((int(key[1] or 0), key[0], dict(values)))
+        return sorted(out, key=lambda s: s[0])
 
     def complete(self) -> bool:
         """Every file has its summary (the writer closed the bag)."""

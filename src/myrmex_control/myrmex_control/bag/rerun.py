@@ -8,11 +8,14 @@ carried from the previous tick, and compares the command with the ``joint_comman
 stamped with that tick time (positions and velocities). No DDS, no clock: the same code on
 the same bag gives the same commands, to ``tolerance`` (1e-9 rad by default).
 
-Parameters come from the table defaults, then every ``/parameter_events`` entry of the
-controller node found in the bag, applied in order of the controller's send times (so runtime
-gain changes are replayed exactly between the ticks they fell between), then ``overrides``.
-If the bag starts after the controller did, the state is seeded from the last recorded
-command before the first recorded tick.
+Parameters come from the table defaults, then the controller's parameter snapshot that
+``myrmex_bag record`` stores (asked through the parameter services when the node appeared),
+then every ``/parameter_events`` entry of the controller, in order of the controller's send
+times (so runtime gain changes are replayed between the ticks they fell between), then
+``overrides``. If the bag starts after the controller did, the state is seeded from the last
+recorded command before the first recorded tick; a tick naming an input the bag lacks (the
+recorder lost it or had stopped) is not compared, and the next tick is seeded from that
+tick's recorded command.
 """
 
 from __future__ import annotations
@@ -65,9 +68,14 @@ class RerunReport:
         compared: ticks whose command was compared with a recorded ``joint_commands``.
         max_error: largest |difference| of a position (rad) or velocity (rad/s).
         mismatches: ``(tick_ns, error)`` of the ticks beyond the tolerance (first 20).
-        missing_inputs: ``(tick_ns, key)`` of inputs named by a tick but absent from the bag.
+        missing_inputs: ``(tick_ns, key)`` of inputs named by a tick but absent from the bag,
+            for ticks whose command the bag holds (those could not be checked).
         commands_not_recorded: ticks that produced a command the bag does not hold.
+        outside_inputs: ticks at the start or end of the bag that used an input stamped before
+            the first or after the last recorded message of its topic (the recorder had not
+            yet subscribed, or had stopped); not checked, not a failure.
         seeded: the state was seeded from a recorded command (bag started mid-run).
+        snapshot: the controller's parameter snapshot was found in the bag.
         parameter_events: parameter changes of the controller replayed from the bag.
         tolerance: the comparison tolerance.
     """
@@ -78,24 +86,43 @@ class RerunReport:
     mismatches: list[tuple[int, float]] = field(default_factory=list)
     missing_inputs: list[tuple[int, str]] = field(default_factory=list)
     commands_not_recorded: int = 0
+    outside_inputs: int = 0
     seeded: bool = False
+    snapshot: bool = False
     parameter_events: int = 0
     tolerance: float = 1e-9
 
+    max_unverified: float = 0.0
+
+    @property
+    def unverified(self) -> int:
+        """Ticks with a recorded command that could not be checked (an input was missing)."""
+        return len({tick for tick, _ in self.missing_inputs})
+
     @property
     def passed(self) -> bool:
-        """Every compared tick within tolerance, at least one compared, no input missing."""
-        return (self.compared > 0 and self.max_error <= self.tolerance
-                and not self.mismatches and not self.missing_inputs)
+        """Every compared tick within tolerance, at least one compared, and at most
+        ``max_unverified`` (a fraction) of the recorded commands left unchecked."""
+        checked = self.compared + self.unverified
+        return (self.compared > 0 and self.max_error <= self.tolerance and not self.mismatches
+                and self.unverified <= self.max_unverified * checked)
 
     def summary(self) -> str:
         """A few lines for people."""
         lines = [
             f'ticks in bag: {self.ticks}, commands compared: {self.compared}, '
             f'max |error|: {self.max_error:.3g} (tolerance {self.tolerance:g})',
-            f'parameter changes replayed: {self.parameter_events}; '
+            f'parameters: {"snapshot from the bag" if self.snapshot else "table defaults"}, '
+            f'{self.parameter_events} changes replayed; '
             f'state {"seeded from the recorded command" if self.seeded else "from start"}',
         ]
+        if self.outside_inputs:
+            lines.append(f'ticks using inputs from before or after their recording: '
+                         f'{self.outside_inputs} (not checked)')
+        if self.unverified:
+            checked = self.compared + self.unverified
+            lines.append(f'ticks not checked (an input missing from the bag): '
+                         f'{self.unverified} (allowed: {self.max_unverified:.0%} of {checked})')
         if self.commands_not_recorded:
             lines.append(f'ticks whose command is not in the bag: {self.commands_not_recorded}')
         for tick, key in self.missing_inputs[:5]:
@@ -144,7 +171,8 @@ class _Inputs:
 
 
 def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespace: str = '',
-              overrides: Mapping[str, Any] | None = None, model: Any = None) -> RerunReport:
+              overrides: Mapping[str, Any] | None = None, model: Any = None,
+              max_unverified: float = 0.0) -> RerunReport:
     """Re-run the posture controller core over ``bag_dir`` and compare its commands.
 
     Args:
@@ -154,6 +182,8 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
         namespace: namespace of the robot in the bag (``''`` for the root).
         overrides: parameter values applied on top of the bag's parameter events.
         model: robot model; default ``myrmex_kinematics.load_model()``.
+        max_unverified: fraction of the recorded commands that may go unchecked because an
+            input they used is missing from the bag (a recorder that lost messages).
 
     Raises:
         BagError: the bag has no ``posture/tick_inputs``.
@@ -173,6 +203,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     js_positions = np.full(18, math.nan)
     inputs = _Inputs()
     commands: dict[int, Any] = {}
+    stamp_range: dict[str, tuple[int, int]] = {}
     ticks: list[tuple[int, int, Any]] = []
     events: list[tuple[int, dict[str, Any]]] = []
     for message in reader.messages(wanted):
@@ -195,16 +226,22 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             stamp = stamp_ns(decoded)
             assert stamp is not None
             sample = _convert(key, decoded, js_positions)
+            low, high = stamp_range.get(key, (stamp, stamp))
+            stamp_range[key] = (min(low, stamp), max(high, stamp))
             if sample is not None:
                 inputs.add(key, stamp, message.log_time_ns, sample)
 
-    report = RerunReport(ticks=len(ticks), tolerance=tolerance,
+    snapshots = [(t, v) for t, node, v in reader.parameter_snapshots() if node == node_name]
+    report = RerunReport(ticks=len(ticks), tolerance=tolerance, max_unverified=max_unverified,
                          parameter_events=sum(len(c) for _, c in events))
+    events.extend(snapshots[1:])
+    events.sort(key=lambda e: e[0])
     robot = model if model is not None else load_model()
     values: dict[str, Any] = dict(TABLE.defaults())
+    if snapshots:
+        values.update({k: v for k, v in snapshots[0][1].items() if k in values})
+        report.snapshot = True
     event_index = 0
-
-    events.sort(key=lambda e: e[0])
 
     def config_at(publish_time: int) -> Any:
         nonlocal event_index
@@ -232,6 +269,8 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
         if core is None or config != core_config:
             core, core_config = PostureCore(robot, config), config
         used: dict[str, Any] = {}
+        missing = []
+        outside = True
         for key in INPUT_KEYS:
             value = stamps.get(key, 'none')
             if value == 'none':
@@ -239,10 +278,21 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
                 continue
             sample = inputs.find(key, int(value), log_time)
             if sample is None:
-                report.missing_inputs.append((tick_ns, key))
+                missing.append(key)
+                span = stamp_range.get(key)
+                outside = outside and (span is None or not span[0] <= int(value) <= span[1])
             used[key] = sample
-        cmd, state = core.tick(tick_ns * 1e-9, state, PostureInputs(**used))
         recorded = commands.get(tick_ns)
+        if missing:
+            if recorded is not None:
+                if outside:  # before the recording of that input began, or after it ended
+                    report.outside_inputs += 1
+                else:
+                    report.missing_inputs.extend((tick_ns, key) for key in missing)
+                state = PostureState(q_cmd=np.array(recorded.position, dtype=float).reshape(6, 3),
+                                     swing_mask=state.swing_mask)
+            continue
+        cmd, state = core.tick(tick_ns * 1e-9, state, PostureInputs(**used))
         if recorded is None:
             if cmd.q is not None:
                 report.commands_not_recorded += 1

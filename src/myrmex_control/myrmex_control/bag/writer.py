@@ -17,17 +17,19 @@ from pathlib import Path
 from typing import IO, Any
 
 from mcap.writer import CompressionType, Writer
+import yaml
 
 from .errors import BagError, BagFormatError
 from .metadata import METADATA_FILE, BagMetadata, FileInfo, TopicInfo
 from .qos import QosDict, dump_profiles
 from .typesupport import full_definition, type_hash
 
-__all__ = ['COMPRESSIONS', 'BagWriter', 'StorageOptions']
+__all__ = ['COMPRESSIONS', 'PARAMETERS_RECORD', 'BagWriter', 'StorageOptions']
 
 COMPRESSIONS = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4,
                 'zstd': CompressionType.ZSTD}
 LIBRARY = 'myrmex_bag (mcap python); rosbag2 layout'
+PARAMETERS_RECORD = 'myrmex/parameters'
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,7 @@ class BagWriter:
         self.metadata = BagMetadata(custom_data=custom_data,
                                     compression_format='', compression_mode='')
         self._topics: dict[str, TopicInfo] = {}
+        self._snapshots: list[dict[str, str]] = []
         self._files: list[FileInfo] = []
         self._file: _File | None = None
         self._closed = False
@@ -159,6 +162,23 @@ class BagWriter:
             schema_id=file.schemas[info.type],
             metadata={'offered_qos_profiles': dump_profiles(info.offered_qos_profiles),
                       'topic_type_hash': info.type_description_hash})
+
+    def add_parameters(self, node: str, values: dict[str, Any], time_ns: int) -> None:
+        """Store a snapshot of a node's parameters (an MCAP metadata record, every file).
+
+        ``ros2 bag play`` ignores these records; ``rerun`` uses them for the parameters a
+        node had before the recording saw any ``/parameter_events`` from it.
+
+        Args:
+            node: fully qualified node name, e.g. ``/robot1/posture_controller``.
+            values: parameter name -> value (bool, int, float, str or a list of them).
+            time_ns: system time of the snapshot, ns since the epoch.
+        """
+        record = {'node': node, 'time_ns': str(int(time_ns)),
+                  'parameters': yaml.safe_dump(values, sort_keys=True)}
+        self._snapshots.append(record)
+        if self._file is not None and not self._closed:
+            self._file.mcap.add_metadata(PARAMETERS_RECORD, record)
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None, sequence: int = 0) -> None:
@@ -216,6 +236,8 @@ class BagWriter:
         self._files.append(file.info)
         for info in self._topics.values():
             self._register(file, info)
+        for record in self._snapshots:
+            file.mcap.add_metadata(PARAMETERS_RECORD, record)
 
     def _close_file(self) -> None:
         file = self._file

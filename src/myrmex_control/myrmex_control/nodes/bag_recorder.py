@@ -7,6 +7,12 @@ offer it), and the publishers' offered QoS and type hash go into the bag. The no
 stamps the receive time (``use_sim_time`` records sim time); the publisher's source
 timestamp is the publish time. A steady timer ends the open chunk and rewrites
 ``metadata.yaml`` every ``flush_period`` s, so a SIGKILL loses at most that period.
+
+With ``snapshot_parameters``, every node that appears in the graph is asked once for all its
+parameters through the standard parameter services (ListParameters, GetParameters); the
+answer is stored in the bag as an MCAP metadata record (see ``BagWriter.add_parameters``), so
+an offline re-run knows the parameters a node started with even if its start-up
+``/parameter_events`` were published before the recorder subscribed.
 """
 
 from __future__ import annotations
@@ -58,7 +64,11 @@ PARAMS = ParamTable([
               'rewrites; bounds what a SIGKILL loses', range=(0.05, 3600.0), read_only=True),
     ParamSpec('discovery_period', 0.2, 'seconds (steady clock) between topic discoveries',
               range=(0.01, 60.0), read_only=True),
-    ParamSpec('depth', 100, 'subscription queue depth', range=(1, 100000), read_only=True),
+    ParamSpec('depth', 1000, 'subscription queue depth (a reliable keep-last reader drops the '
+              'oldest samples when the recorder falls this far behind)', range=(1, 100000),
+              read_only=True),
+    ParamSpec('snapshot_parameters', True, "store every node's parameters once, asked through "
+              'the standard parameter services', read_only=True),
 ])
 
 _HIDDEN = re.compile(r'(^|/)_')
@@ -119,6 +129,7 @@ class BagRecorder(Node):
         self.writer = BagWriter(self.output, options,
                                 custom_data={'recorded_by': 'myrmex_bag record'})
         self._subs: dict[str, Any] = {}
+        self._snapshots: dict[str, _Snapshot] = {}
         self._skipped: set[str] = set()
         self.received = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -137,6 +148,8 @@ class BagRecorder(Node):
         return not (self._exclude and self._exclude.search(topic))
 
     def _discover(self) -> None:
+        if self.params['snapshot_parameters']:
+            self._discover_nodes()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped or not self._selected(topic):
                 continue
@@ -173,6 +186,15 @@ class BagRecorder(Node):
             cls, topic, callback, _request_qos(offers, depth), raw=True)  # type: ignore[arg-type]
         self.get_logger().info(f'subscribed to {topic} [{type_name}]')
 
+    def _discover_nodes(self) -> None:
+        own = self.get_fully_qualified_name()
+        for name, namespace in self.get_node_names_and_namespaces():
+            fqn = (namespace.rstrip('/') + '/' + name) if namespace != '/' else '/' + name
+            if fqn != own and fqn not in self._snapshots and not name.startswith('_'):
+                self._snapshots[fqn] = _Snapshot(self, fqn)
+        for snapshot in self._snapshots.values():
+            snapshot.step()
+
     def _flush(self) -> None:
         self.writer.flush()
 
@@ -186,6 +208,59 @@ class BagRecorder(Node):
                 f'closed {self.output}: {meta.message_count} messages on '
                 f'{len(meta.topics)} topics')
         super().destroy_node()
+
+
+class _Snapshot:
+    """Asks one node for all its parameters (list, then get) without blocking the executor."""
+
+    def __init__(self, recorder: BagRecorder, node: str) -> None:
+        from rcl_interfaces.srv import GetParameters, ListParameters
+
+        self.recorder = recorder
+        self.node = node
+        self.state = 'waiting'
+        self._list = recorder.create_client(ListParameters, f'{node}/list_parameters')
+        self._get = recorder.create_client(GetParameters, f'{node}/get_parameters')
+        self._names: list[str] = []
+
+    def step(self) -> None:
+        if self.state == 'waiting' and self._list.service_is_ready() \
+                and self._get.service_is_ready():
+            from rcl_interfaces.srv import ListParameters
+
+            self.state = 'listing'
+            self._list.call_async(ListParameters.Request()).add_done_callback(self._on_list)
+
+    def _on_list(self, future: Any) -> None:
+        from rcl_interfaces.srv import GetParameters
+
+        result = future.result()
+        if result is None:
+            self._finish()
+            return
+        self._names = list(result.result.names)
+        self.state = 'getting'
+        self._get.call_async(GetParameters.Request(names=self._names)).add_done_callback(
+            self._on_get)
+
+    def _on_get(self, future: Any) -> None:
+        from rclpy.parameter import parameter_value_to_python
+
+        result = future.result()
+        if result is not None:
+            values = {}
+            for name, value in zip(self._names, result.values, strict=False):
+                py = parameter_value_to_python(value)
+                values[name] = list(py) if isinstance(py, list | tuple) or hasattr(
+                    py, 'tolist') else py
+            # System time, like the publishers' source timestamps it is ordered against.
+            self.recorder.writer.add_parameters(self.node, values, time.time_ns())
+        self._finish()
+
+    def _finish(self) -> None:
+        self.state = 'done'
+        self.recorder.destroy_client(self._list)
+        self.recorder.destroy_client(self._get)
 
 
 def main(args: list[str] | None = None) -> int:
