@@ -44,6 +44,12 @@ def _domain() -> Any:
     raise RuntimeError('no free ROS domain in 10..19')
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid``, s (Linux /proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def bench_core(seconds: float) -> None:
     from myrmex_sim.robot import load_robot_info
     from myrmex_sim.sim import SimConfig, Simulator
@@ -51,6 +57,7 @@ def bench_core(seconds: float) -> None:
     with Simulator(SimConfig(), load_robot_info()) as sim:
         sim.advance(100)
         t0 = time.perf_counter()
+        cpu0 = time.process_time()
         s0 = sim.steps
         while time.perf_counter() - t0 < seconds:
             sim.step()
@@ -60,9 +67,11 @@ def bench_core(seconds: float) -> None:
                 sim.ground_truth()
                 sim.contacts()
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - cpu0
         steps = sim.steps - s0
     OUT.write(f'core (no ROS), flat, 400 Hz physics, all samples at 100 Hz: '
-              f'{steps / wall:.0f} steps/s, real-time factor {steps * sim.dt / wall:.1f}x\n')
+              f'{steps / wall:.0f} steps/s, real-time factor {steps * sim.dt / wall:.1f}x '
+              f'(per CPU second used: {steps * sim.dt / cpu:.1f}x)\n')
 
 
 def bench_fidelity() -> None:
@@ -196,16 +205,18 @@ def bench_node(seconds: float, lockstep: bool) -> None:
                 OUT.write('sim node did not start\n')
                 return
             c0, t0 = clock['ns'], time.monotonic()
+            cpu0 = _cpu_seconds(proc.pid)
             n0 = dict(counts)
             while time.monotonic() - t0 < seconds:
                 executor.spin_once(timeout_sec=0.05)
             wall = time.monotonic() - t0
+            cpu = _cpu_seconds(proc.pid) - cpu0
             sim_s = (clock['ns'] - c0) / 1e9
             rates = ', '.join(f'{k} {(counts[k] - n0[k]) / sim_s:.0f} Hz' for k in counts)
             mode = 'lockstep 75 ms with an echo controller' if lockstep else 'free run'
             OUT.write(f'sim node process, {mode}: real-time factor {sim_s / wall:.1f}x '
-                      f'({sim_s:.1f} s simulated in {wall:.1f} s); received per simulated '
-                      f'second: {rates}\n')
+                      f'({sim_s:.1f} s simulated in {wall:.1f} s; per CPU second the sim '
+                      f'used: {sim_s / cpu:.1f}x); received per simulated second: {rates}\n')
         finally:
             executor.shutdown()
             node.destroy_node()
