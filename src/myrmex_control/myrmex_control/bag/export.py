@@ -63,16 +63,24 @@ def export_csv(bag_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     return files
 
 
-def attitude_series(bag_dir: str | os.PathLike[str], topic: str
+def attitude_series(bag_dir: str | os.PathLike[str], topic: str, t0_ns: int | None = None
                     ) -> tuple[list[float], list[float], list[float]]:
     """``(t_s, roll_deg, pitch_deg)`` of ``topic`` (Imu or Odometry orientations).
 
-    Time is the header stamp when set, else the log time, in s from the series' first
-    sample. Roll is about ``base_link`` x (forward), pitch about y (left).
+    Time is the header stamp when set, else the log time, in s from ``t0_ns`` (default: the
+    series' first sample); samples are sorted by it. Roll is about ``base_link`` x
+    (forward), pitch about y (left).
 
     Raises:
         BagError: the topic is not in the bag or carries no orientation.
     """
+    times, roll, pitch = _attitude(bag_dir, topic)
+    origin = (times[0] if times else 0) if t0_ns is None else t0_ns
+    return [(t - origin) / 1e9 for t in times], roll, pitch
+
+
+def _attitude(bag_dir: str | os.PathLike[str], topic: str
+              ) -> tuple[list[int], list[float], list[float]]:
     reader = BagReader(bag_dir)
     info = reader.topics.get(topic)
     if info is None:
@@ -95,8 +103,8 @@ def attitude_series(bag_dir: str | os.PathLike[str], topic: str
         times.append(stamp if stamp else message.log_time_ns)
         roll.append(math.degrees(r))
         pitch.append(math.degrees(p))
-    t0 = times[0] if times else 0
-    return [(t - t0) / 1e9 for t in times], roll, pitch
+    order = sorted(range(len(times)), key=times.__getitem__)
+    return ([times[i] for i in order], [roll[i] for i in order], [pitch[i] for i in order])
 
 
 def plot_attitude(bag_dir: str | os.PathLike[str], png: str | os.PathLike[str],
@@ -122,8 +130,10 @@ def plot_attitude(bag_dir: str | os.PathLike[str], png: str | os.PathLike[str],
         msg = f'{bag_dir}: no orientation topic to plot (has {", ".join(sorted(known))})'
         raise BagError(msg)
     fig, (ax_pitch, ax_roll) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
-    for topic in topics:
-        t, roll, pitch = attitude_series(bag_dir, topic)
+    series = {topic: _attitude(bag_dir, topic) for topic in topics}
+    t0 = min((s[0][0] for s in series.values() if s[0]), default=0)
+    for topic, (times, roll, pitch) in series.items():
+        t = [(x - t0) / 1e9 for x in times]
         ax_pitch.plot(t, pitch, label=topic)
         ax_roll.plot(t, roll, label=topic)
     ax_pitch.set_ylabel('pitch [deg]')
