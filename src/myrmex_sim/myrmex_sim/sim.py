@@ -23,7 +23,7 @@ from myrmex_sim.imu import GRAVITY, ImuNoise, ImuReading, ImuSensor
 from myrmex_sim.robot import JOINT_NAMES, N_LEGS, RobotInfo
 from myrmex_sim.scenarios import Scenario, ScenarioOptions, make_scenario
 from myrmex_sim.servos import ServoBank, servo_spec
-from myrmex_sim.world import BlockBody, PlatformBody, RobotBody, World
+from myrmex_sim.world import BaseState, BlockBody, PlatformBody, RobotBody, World
 
 __all__ = [
     'MAG_FIELD_WORLD',
@@ -212,7 +212,8 @@ class Simulator:
         self._readback_t_prev = np.full(3 * N_LEGS, -1.0)
         if config.bus_emulation:
             self.bus = BusSchedule(3 * N_LEGS, hmi_frame_time(config.bus_baud))
-        base = self.robot.base_state()
+        self._base_step = -1
+        base = self._base()
         self._imu_v_prev = base.linear.copy()
         self._imu_t_prev = 0.0
         self.clamped_commands = 0
@@ -350,15 +351,22 @@ class Simulator:
             q = self.servos.quantise(q)
         return JointSample(self.t_ns, q, qd, tau)
 
+    def _base(self) -> BaseState:
+        """Base state at the current step (read once per step)."""
+        if self._base_step != self.steps:
+            self._base_cache = self.robot.base_state()
+            self._base_step = self.steps
+        return self._base_cache
+
     def ground_truth(self) -> GroundTruth:
         """True base_link pose (world) and twist (base_link axes)."""
-        b = self.robot.base_state()
+        b = self._base()
         return GroundTruth(self.t_ns, b.position, b.orientation, b.R.T @ b.linear,
                            b.R.T @ b.angular)
 
     def imu(self) -> ImuReading:
         """IMU reading now; acceleration is the mean over the time since the last reading."""
-        b = self.robot.base_state()
+        b = self._base()
         t = self.t
         if t > self._imu_t_prev:
             accel = (b.linear - self._imu_v_prev) / (t - self._imu_t_prev)
