@@ -107,8 +107,9 @@ class SimNode(Node):
         self._diag_wall = self._wall0
         self._diag_sim_ns = 0
         self._rtf = 0.0
-        period = 0.001 if values['real_time'] else 0.0
-        self._step_timer = self.create_timer(period, self._tick, clock=self._steady)
+        # 1 ms: overdue at once while free-running (each call steps for _BUDGET), and a
+        # gentle poll when paced to the wall clock (real_time may be switched at run time).
+        self._step_timer = self.create_timer(0.001, self._tick, clock=self._steady)
         if self._gate is not None:
             watch = min(0.02, self._gate.timeout / 4)
             self.create_timer(watch, self._watch, clock=self._steady)
