@@ -157,7 +157,7 @@ def test_three_legs_on_the_platform(robot: RobotInfo) -> None:
         assert np.all(forces[[0, 2, 4]] > 5.0)
         assert np.all(forces[[1, 3, 5]] == 0.0)
         tips = sim.robot.tip_positions()
-        assert np.all(tips[[1, 3, 5], 2] > 0.04)                 # hanging above the plate
+        assert np.all(tips[[1, 3, 5], 2] > 0.08)                 # hanging above the plate
 
 
 def test_blocks_raise_the_feet_on_schedule(robot: RobotInfo) -> None:

@@ -68,7 +68,7 @@ class PlatformRig:
     size: tuple[float, float, float] = (0.7, 0.6, 0.02)
     knots: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 0.0),)
     pedestal_legs: tuple[int, ...] = ()
-    pedestal_height: float = 0.06
+    pedestal_height: float = 0.10
     pedestal_size: float = 0.06
 
     def angles(self, t: float) -> tuple[float, float]:
@@ -200,7 +200,7 @@ class ScenarioOptions:
     platform_roll: float = math.radians(10.0)
     platform_rate: float = math.radians(10.0)
     platform_hold: float = 2.0
-    pedestal_height: float = 0.06
+    pedestal_height: float = 0.10
     block_height: float = 0.03
     block_interval: float = 4.0
     roughness: float = 0.01
