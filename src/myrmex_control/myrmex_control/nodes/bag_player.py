@@ -130,6 +130,10 @@ class BagPlayer(Node):
         if self._stop.wait(float(p['delay'])):
             return
         start_ns = self.first_ns + int(round(float(p['start_offset']) * 1e9))
+        self.get_logger().info(
+            f'playing {len(self.selected)} topics of {p["bag"]} at rate {p["rate"]} from '
+            f'{p["start_offset"]} s{" in a loop" if p["loop"] else ""}'
+            f'{", /clock at " + str(p["clock_frequency"]) + " Hz" if self._clock_pub else ""}')
         while not self._stop.is_set():
             clock = PlaybackClock(start_ns, time.monotonic_ns(), float(p['rate']))
             next_tick = clock.wall_start_ns
