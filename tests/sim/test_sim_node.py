@@ -219,3 +219,20 @@ def test_lockstep_results_do_not_depend_on_timing(ros_domain: int) -> None:
     assert [runs[0][s] for s in stamps] == [runs[1][s] for s in stamps]
     moved = np.ptp([runs[0][s][1] for s in stamps])
     assert moved > 0.0                                      # the commands did something
+
+
+@pytest.mark.parametrize('scenario', ['platform6', 'platform3', 'blocks', 'table2_A',
+                                      'table2_B', 'table2_C', 'table2_D', 'rough'])
+def test_every_scenario_runs_in_the_node(rclpy_context: Any, scenario: str) -> None:
+    h = rclpy_context
+    node = _sim_node(h, scenario=scenario)
+    probe = Probe(h)
+
+    def stamped_after(seconds: float) -> bool:
+        msg = probe.last.get('joint_states')
+        return msg is not None and msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 \
+            >= seconds
+
+    assert h.spin_until(lambda: stamped_after(0.2), 30.0)
+    assert node._sim.config.scenario == scenario
+    assert np.all(np.isfinite(probe.last['joint_states'].position))
