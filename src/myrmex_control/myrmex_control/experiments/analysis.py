@@ -31,6 +31,7 @@ __all__ = ['CONTACT_N', 'analyse', 'attitude_series', 'rotation_from_quats']
 FloatArray = NDArray[np.float64]
 FeetFn = Callable[[FloatArray], FloatArray]
 CONTACT_N = 1.0  # N, normal force above which a foot counts as on the ground
+FRONT_FOOT_X = 0.23  # m, front feet ahead of the body centre in the nominal stance
 
 
 def rotation_from_quats(quats: FloatArray) -> FloatArray:
@@ -90,7 +91,8 @@ def _walk_metrics(rec: Recording, t0: float, feet_fn: FeetFn | None,
     _, gt = rec.series('gt')
     sel = t >= 0.0
     if extent is not None:
-        sel &= (gt[:, 0] >= extent[0]) & (gt[:, 0] <= extent[1])
+        # Over the patch: from the front feet reaching it to the body centre leaving it.
+        sel &= (gt[:, 0] >= extent[0] - FRONT_FOOT_X) & (gt[:, 0] <= extent[1])
     out = {
         'pitch_p95_deg': p95_abs_deg(pitch[sel]),
         'roll_p95_deg': p95_abs_deg(roll[sel]),

@@ -117,7 +117,7 @@ def _stand_angles() -> dict[str, float]:
 
 
 def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespace: str,
-                   bag: bool, period: float | None) -> dict[str, Any]:
+                   bag: bool, period: float | None, analyse_only: bool = False) -> dict[str, Any]:
     """Run every run of ``exp``, write its outputs, and return its metrics."""
     from myrmex_control.experiments.nodes.runner import graph_for, run_graph
     from myrmex_control.experiments.plots import plot_experiment
@@ -130,6 +130,13 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
     t0: dict[str, float] = {}
     runs_info: dict[str, Any] = {}
     for run, duration, schedule in plan:
+        if analyse_only:
+            rec = Recording.load(out / f'{run.label}.npz')
+            recordings[run.label] = rec
+            t_gt, _ = rec.series('gt')
+            t0[run.label] = (float(t_gt[0]) + run.settle
+                             if exp.kind not in ('platform', 'blocks') and len(t_gt) else 0.0)
+            continue
         overrides = {k: dict(v) for k, v in run.overrides.items()}
         if period is not None:
             overrides.setdefault('posture_controller', {})['period'] = period
@@ -174,6 +181,8 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
                     recordings, t0, extra)
     summary = {'experiment': exp.name, 'figure': exp.figure, 'metrics': metrics,
                'runs': runs_info}
+    if analyse_only and (out / 'metrics.json').is_file():
+        summary['runs'] = json.loads((out / 'metrics.json').read_text()).get('runs', {})
     (out / 'metrics.json').write_text(json.dumps(summary, indent=2, default=_json) + '\n')
     _out(f'{exp.name}: ' + _metrics_line(metrics))
     return summary
@@ -210,6 +219,8 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
     parser.add_argument('--namespace', default='', help='namespace of every node')
     parser.add_argument('--no-bag', action='store_true', help='do not record a bag')
+    parser.add_argument('--analyse-only', action='store_true',
+                        help='recompute metrics and plot from the recordings of a previous run')
     parser.add_argument('--period', type=float, default=None,
                         help='posture controller period in s (default: its parameter file)')
     return parser.parse_args(argv)
@@ -233,7 +244,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in names:
         try:
             run_experiment(EXPERIMENTS[name], Path(args.output), args.domain_id,
-                           args.namespace, not args.no_bag, args.period)
+                           args.namespace, not args.no_bag, args.period, args.analyse_only)
         except (RuntimeError, OSError) as exc:
             sys.stderr.write(f'experiments: {name} failed: {exc}\n')
             status = 1
