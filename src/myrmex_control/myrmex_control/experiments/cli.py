@@ -92,6 +92,7 @@ def _plan(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]
             else:
                 events = rig.event_times()
                 params['events'] = [(t, f'{e.label} leg{e.leg}') for t, e in events]
+                params['stops'] = [t + rig.ramp for t, _ in events]
                 params['stop'] = events[-1][0] + rig.ramp
             # The rig's script runs on sim time from 0: no settle shift.
             run = replace(run, duration=duration, settle=0.0)
@@ -117,7 +118,8 @@ def _stand_angles() -> dict[str, float]:
 
 
 def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespace: str,
-                   bag: bool, period: float | None, analyse_only: bool = False) -> dict[str, Any]:
+                   bag: bool, period: float | None, analyse_only: bool = False,
+                   truth_attitude: bool = False) -> dict[str, Any]:
     """Run every run of ``exp``, write its outputs, and return its metrics."""
     from myrmex_control.experiments.nodes.runner import graph_for, run_graph
     from myrmex_control.experiments.plots import plot_experiment
@@ -145,12 +147,14 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         bag_dir = out / f'bag_{run.label}' if bag else None
         if bag_dir is not None and bag_dir.exists():
             shutil.rmtree(bag_dir)
-        nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir)
+        nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir,
+                          truth_attitude)
         total = run.settle + duration
         _out(f'[{exp.name}/{run.label}] scenario {run.scenario}, {total:.1f} s of sim time')
         with (out / f'{run.label}.log').open('w') as log:
             result = run_graph(nodes, schedule, total, namespace, domain_id, log,
-                               progress=lambda s, r=run: _out(f'[{exp.name}/{r.label}] {s}'))
+                               progress=lambda s, r=run: _out(f'[{exp.name}/{r.label}] {s}'),
+                               truth_imu=truth_attitude)
         rec = result.recording
         rec.save(out / f'{run.label}.npz')
         recordings[run.label] = rec
@@ -219,6 +223,9 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
     parser.add_argument('--namespace', default='', help='namespace of every node')
     parser.add_argument('--no-bag', action='store_true', help='do not record a bag')
+    parser.add_argument('--truth-attitude', action='store_true',
+                        help="diagnostic: the posture controller reads the simulator's true "
+                             'attitude instead of imu/data')
     parser.add_argument('--analyse-only', action='store_true',
                         help='recompute metrics and plot from the recordings of a previous run')
     parser.add_argument('--period', type=float, default=None,
@@ -244,7 +251,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in names:
         try:
             run_experiment(EXPERIMENTS[name], Path(args.output), args.domain_id,
-                           args.namespace, not args.no_bag, args.period, args.analyse_only)
+                           args.namespace, not args.no_bag, args.period, args.analyse_only,
+                           args.truth_attitude)
         except (RuntimeError, OSError) as exc:
             sys.stderr.write(f'experiments: {name} failed: {exc}\n')
             status = 1

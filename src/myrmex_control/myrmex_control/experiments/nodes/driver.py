@@ -2,6 +2,8 @@
 
 It plays the operator (``cmd_vel``, ``body_pose``) and, for the static experiments that run
 without the gait planner, the planner's outputs (``gait/swing_targets``, ``gait/body_twist``).
+As a diagnostic (``experiments --truth-attitude``) it republishes the simulator's true
+attitude as ``diagnostic/truth_imu`` for a posture controller remapped to it.
 It records, with their header stamps (sim time), ground truth, fused attitude, joint states,
 joint commands, the controller's stability margin and the foot contacts.
 """
@@ -42,7 +44,7 @@ class ExperimentDriver(Node):
     """
 
     def __init__(self, schedule: Callable[[float], Setpoint], publish_period: float = 0.025,
-                 **kwargs: Any) -> None:
+                 truth_imu: bool = False, **kwargs: Any) -> None:
         super().__init__('experiment_driver', **kwargs)
         self._schedule = schedule
         self.rec = Recording()
@@ -53,6 +55,9 @@ class ExperimentDriver(Node):
         self._pub_pose = self.create_publisher(PoseStamped, 'body_pose', reliable)
         self._pub_swing = self.create_publisher(JointState, 'gait/swing_targets', reliable)
         self._pub_twist = self.create_publisher(TwistStamped, 'gait/body_twist', reliable)
+        # Diagnostic: the true attitude as an Imu message, for a controller remapped to it.
+        self._pub_truth_imu = (self.create_publisher(Imu, 'diagnostic/truth_imu', reliable)
+                               if truth_imu else None)
         sensor = qos_profile_sensor_data
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_gt, sensor)
         self.create_subscription(Imu, 'imu/data', self._on_imu, sensor)
@@ -112,6 +117,12 @@ class ExperimentDriver(Node):
     def _on_gt(self, msg: Odometry) -> None:
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         self.rec.add('gt', _t(msg.header), [p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+        if self._pub_truth_imu is not None:
+            imu = Imu()
+            imu.header.stamp = msg.header.stamp
+            imu.header.frame_id = 'imu_link'
+            imu.orientation = o
+            self._pub_truth_imu.publish(imu)
 
     def _on_imu(self, msg: Imu) -> None:
         o = msg.orientation

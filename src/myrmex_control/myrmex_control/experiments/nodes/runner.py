@@ -7,7 +7,7 @@ the machine; progress (sim time, wall time, real-time factor) is printed while i
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 import time
 from typing import IO, Any
@@ -36,8 +36,9 @@ class RunResult:
 
 
 def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Mapping[str, Any]],
-              gait: bool, namespace: str, bag_dir: Path | None) -> list[NodeLaunch]:
-    """The processes of one run."""
+              gait: bool, namespace: str, bag_dir: Path | None,
+              truth_attitude: bool = False) -> list[NodeLaunch]:
+    """The processes of one run; ``truth_attitude``: posture_controller reads the true one."""
     merged: dict[str, dict[str, Any]] = {k: dict(v) for k, v in overrides.items()}
     merged.setdefault('sim', {}).update(sim)
     # In lockstep a tick may wait for its inputs (sim time stands still meanwhile).
@@ -46,6 +47,9 @@ def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Map
     nodes = [n for n in nodes if n.name != 'description_publisher']
     if not gait:
         nodes = [n for n in nodes if n.name != 'gait_planner']
+    if truth_attitude:
+        nodes = [replace(n, remappings={**n.remappings, 'imu/data': 'diagnostic/truth_imu'})
+                 if n.name == 'posture_controller' else n for n in nodes]
     if bag_dir is not None:
         nodes.append(NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_recorder',
                                 arguments=('record', '--all', '-o', str(bag_dir)), ros=False))
@@ -61,6 +65,7 @@ def run_graph(
     log: IO[str] | None = None,
     progress: Callable[[str], None] | None = None,
     wall_timeout: float = 600.0,
+    truth_imu: bool = False,
 ) -> RunResult:
     """Start ``nodes``, drive them with ``schedule`` for ``duration`` sim seconds, stop them.
 
@@ -77,7 +82,7 @@ def run_graph(
     try:
         launcher.start()
         driver = ExperimentDriver(
-            schedule, context=context, namespace=namespace,
+            schedule, truth_imu=truth_imu, context=context, namespace=namespace,
             parameter_overrides=[Parameter('use_sim_time', value=True)])
         executor.add_node(driver)
         last_report = time.monotonic()
