@@ -164,19 +164,41 @@ def test_rocking_body_rms_tilt_error_below_one_degree():
     assert rms < 1.0, f'RMS tilt error while rocking {rms:.3f} deg'
 
 
-def test_accelerometer_gate_rejects_impacts():
-    """Foot impacts (2 g spikes) must not tilt the estimate; without the gate they do."""
-    def impacts(t: float) -> NDArray[np.float64]:
-        phase = (t % 0.75) / 0.75
-        return np.array([12.0, -9.0, 10.0]) if phase < 0.08 else np.zeros(3)
+def _impacts(t: float) -> NDArray[np.float64]:
+    """Foot impacts: a 2 g, mostly vertical doublet (up, then down) at every step."""
+    phase = (t % 0.75) / 0.75
+    kick = np.array([4.0, -3.0, 20.0])
+    return kick if phase < 0.027 else (-kick if phase < 0.054 else np.zeros(3))
 
-    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=impacts)
-    gated = tilt_errors_deg(run_filter(MahonyFilter(), s), s.q)
-    ungated = tilt_errors_deg(run_filter(
-        MahonyFilter(FusionConfig(accel_gate_low=10.0, accel_gate_high=11.0)), s), s.q)
+
+def _vibration(t: float) -> NDArray[np.float64]:
+    """Leg vibration: 0.5 g at 37 Hz, mostly horizontal."""
+    return 5.0 * np.array([1.0, -0.7, 0.5]) * math.sin(2 * math.pi * 37.0 * t)
+
+
+PLAIN = FusionConfig(accel_tau=0.0, accel_gate_low=10.0, accel_gate_high=11.0)
+
+
+@pytest.mark.parametrize('shaking', [_impacts, _vibration])
+def test_impacts_and_vibration_do_not_tilt_the_estimate(shaking):
+    """Zero-mean accelerations, as on a robot that stays where it is, must not tilt it.
+
+    The world-frame low-pass and the gate remove them; the plain Mahony filter does not.
+    """
+    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=shaking)
+    ours = tilt_errors_deg(run_filter(MahonyFilter(), s), s.q)
+    plain = tilt_errors_deg(run_filter(MahonyFilter(PLAIN), s), s.q)
     last = s.t >= 20.0
-    assert gated[last].max() < 0.5
-    assert ungated[last].max() > 2.0 * gated[last].max()
+    assert ours[last].max() < 0.5, ours[last].max()
+    assert plain[last].max() > 2.0 * ours[last].max()
+
+
+def test_gating_the_raw_accelerometer_is_biased_by_vibration():
+    """Why the gate acts on the low-passed force: on raw samples it keeps only the vibration
+    phases with |a| close to g, which are the ones with the largest horizontal part."""
+    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=_vibration)
+    raw_gate = tilt_errors_deg(run_filter(MahonyFilter(FusionConfig(accel_tau=0.0)), s), s.q)
+    assert raw_gate[s.t >= 20.0].max() > 5.0
 
 
 def test_disturbed_magnetometer_does_not_tilt_the_estimate():
@@ -258,8 +280,8 @@ def test_matches_ahrs_mahony_imu_on_the_same_stream():
                               q0=_to_wxyz(q0))
     theirs = _to_xyzw(ref.Q)
     # ahrs starts at q0 and updates from sample 1 on; ours updated from sample 0 as well
-    flt = MahonyFilter(FusionConfig(kp=1.0, ki=0.3, accel_gate_low=10.0, accel_gate_high=11.0),
-                       q0=q0)
+    flt = MahonyFilter(FusionConfig(kp=1.0, ki=0.3, accel_tau=0.0, accel_gate_low=10.0,
+                                    accel_gate_high=11.0), q0=q0)
     ours = np.array([flt.update(s.gyro[k], s.accel[k], None, 0.01) for k in range(1, len(s.t))])
     diff = np.degrees([angle_between(a, b) for a, b in zip(ours, theirs[1:], strict=True)])
     assert diff.max() < 0.1, f'max difference to ahrs.Mahony {diff.max():.4f} deg'

@@ -6,6 +6,7 @@ imu_fusion:
     ki_mag: 0.02             # gyro-bias integral gain (heading error)
     use_mag: true
     mag_gain: 1.0
+    accel_tau: 0.05          # s, low-pass of the specific force (world frame)
     accel_gate_low: 0.1      # | |a| - g | / g with full accelerometer weight
     accel_gate_high: 0.3     # ... and with none
     bias_limit: 0.2          # rad/s

@@ -13,11 +13,13 @@ Why Mahony (Mahony, Hamel, Pflimlin, IEEE TAC 2008, "explicit complementary filt
   without its bias term does not. The ITG-3200 has a bias of up to a few deg/s;
 * it is two gains with a clear meaning: ``kp`` (rad/s per rad of error, the crossover of the
   gyro/accelerometer blend, ~``1/kp`` s) and ``ki`` (bias time constant);
-* its error is a rotation vector, so two changes are exact and cheap: heading-only use of the
+* its error is a rotation vector, so three changes are exact and cheap: heading-only use of the
   magnetometer (the error of the horizontal field's direction, about the estimated vertical,
   so a disturbed field never tilts the estimate and the inclination does not scale the gain)
-  and a gate on the accelerometer that fades its correction out when ``|a|`` departs from
-  ``g`` (foot impacts while walking), as Valenti et al. 2015 do;
+  a low-pass of the specific force in the world frame (``accel_tau``, 50 ms: leg vibration
+  and foot impacts average out, and since gravity does not turn in the world frame the
+  low-pass adds no lag when the body rotates), and a gate that fades the accelerometer
+  correction out when the low-passed ``|a|`` departs from ``g``, as Valenti et al. 2015 do;
 * the ``ahrs`` package has an independent implementation of the same observer, so the tests
   can compare like with like (``tests/control/test_fusion_ahrs.py``).
 
@@ -74,6 +76,8 @@ class FusionConfig:
             correction has full weight.
         accel_gate_high: deviation above which the accelerometer correction is ignored;
             the weight falls linearly in between.
+        accel_tau: time constant of the low-pass applied to the specific force, seen in the
+            world frame, before it is compared with gravity, s (0: none).
         bias_limit: bound on each component of the bias estimate, rad/s.
         max_dt: longest step integrated, s; a longer gap re-initialises the attitude.
         gravity: magnitude of gravity, m/s^2.
@@ -85,6 +89,7 @@ class FusionConfig:
     mag_gain: float = 1.0
     accel_gate_low: float = 0.1
     accel_gate_high: float = 0.3
+    accel_tau: float = 0.05
     bias_limit: float = 0.2
     max_dt: float = 0.1
     gravity: float = STANDARD_GRAVITY
@@ -202,6 +207,7 @@ class MahonyFilter:
         self.bias: FloatArray = (np.zeros(3) if bias0 is None
                                  else _vector('bias0', bias0).copy())
         self.status = FusionStatus(initialized=self.q is not None)
+        self._accel_lp: FloatArray | None = None
 
     def reset(self) -> None:
         """Forget the attitude (the next sample initialises it); keep the bias estimate."""
@@ -264,9 +270,19 @@ class MahonyFilter:
         weight = 0.0
         if accel_ok:
             assert a is not None
-            norm_a = float(np.linalg.norm(a))
-            weight = self.accel_weight(norm_a)
-            error += weight * np.cross(a / norm_a, up_est)
+            # Low-pass the specific force in the world frame: vibration and foot impacts
+            # average out, and rotating the body adds no lag (seen from the world, gravity
+            # does not turn), which a low-pass in the body frame would.
+            f_world = R @ a
+            if self._accel_lp is None or cfg.accel_tau <= 0.0:
+                self._accel_lp = f_world
+            else:
+                self._accel_lp = self._accel_lp + (dt / (cfg.accel_tau + dt)) * (
+                    f_world - self._accel_lp)
+            norm_a = float(np.linalg.norm(self._accel_lp))
+            if norm_a > 1e-9:
+                weight = self.accel_weight(norm_a)
+                error += weight * (R.T @ np.cross(self._accel_lp / norm_a, [0.0, 0.0, 1.0]))
         mag_used = False
         mag_rejected = m is not None and not mag_ok
         if mag_ok:

@@ -30,8 +30,11 @@ TABLE = ParamTable([
     ParamSpec('use_mag', True, 'correct the heading with imu/mag (false: 6-DoF, heading drifts)'),
     ParamSpec('mag_gain', 1.0, 'weight of the heading (magnetometer) error relative to the '
               'tilt error', (0.0, 10.0)),
-    ParamSpec('accel_gate_low', 0.1, 'relative deviation | |a| - g | / g up to which the '
-              'accelerometer has full weight', (0.0, 2.0)),
+    ParamSpec('accel_tau', 0.05, 'time constant of the low-pass of the specific force in the '
+              'world frame before it corrects the tilt (s); averages out leg vibration and '
+              'foot impacts; 0 disables it', (0.0, 1.0)),
+    ParamSpec('accel_gate_low', 0.1, 'relative deviation | |a| - g | / g of the low-passed '
+              'specific force up to which the accelerometer has full weight', (0.0, 2.0)),
     ParamSpec('accel_gate_high', 0.3, 'relative deviation from which the accelerometer is '
               'ignored (weight falls linearly in between)', (0.0, 5.0)),
     ParamSpec('bias_limit', 0.2, 'bound of each gyro-bias component (rad/s)', (0.001, 2.0)),
@@ -61,6 +64,7 @@ def config_from_params(values: Mapping[str, Any]) -> FusionConfig:
         mag_gain=float(values['mag_gain']),
         accel_gate_low=float(values['accel_gate_low']),
         accel_gate_high=float(values['accel_gate_high']),
+        accel_tau=float(values['accel_tau']),
         bias_limit=float(values['bias_limit']),
         max_dt=float(values['max_dt']),
     )
