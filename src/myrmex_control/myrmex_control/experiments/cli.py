@@ -151,10 +151,14 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
                           truth_attitude)
         total = run.settle + duration
         _out(f'[{exp.name}/{run.label}] scenario {run.scenario}, {total:.1f} s of sim time')
+        tag = f'[{exp.name}/{run.label}]'
+
+        def progress(text: str, tag: str = tag) -> None:
+            _out(f'{tag} {text}')
+
         with (out / f'{run.label}.log').open('w') as log:
             result = run_graph(nodes, schedule, total, namespace, domain_id, log,
-                               progress=lambda s, r=run: _out(f'[{exp.name}/{r.label}] {s}'),
-                               truth_imu=truth_attitude)
+                               progress=progress, truth_imu=truth_attitude)
         rec = result.recording
         rec.save(out / f'{run.label}.npz')
         recordings[run.label] = rec

@@ -25,10 +25,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
@@ -265,13 +267,13 @@ def main(args: list[str] | None = None) -> None:
     except (ParameterConfigError, ValueError) as exc:
         if node is None:
             rclpy.logging.get_logger('posture_controller').fatal(f'cannot start: {exc}')
-            rclpy.try_shutdown()
+            try_shutdown()
             sys.exit(1)
         raise
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
 
 
 if __name__ == '__main__':

@@ -13,8 +13,10 @@ import time
 from typing import IO, Any
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.utilities import try_shutdown
 
 from myrmex_control.bringup.graph import NodeLaunch, build_graph
 from myrmex_control.bringup.launcher import Launcher
@@ -74,7 +76,7 @@ def run_graph(
     """
     start = time.monotonic()
     launcher = Launcher(nodes, namespace, domain_id, output=log)
-    context = rclpy.Context()
+    context = Context()
     rclpy.init(context=context, domain_id=launcher.domain_id)
     executor = SingleThreadedExecutor(context=context)
     driver = None
@@ -112,6 +114,6 @@ def run_graph(
             executor.remove_node(driver)
             driver.destroy_node()
         executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
     assert driver is not None
     return RunResult(driver.rec, time.monotonic() - start, sim_time, codes)
