@@ -63,6 +63,7 @@ def run_case(name, protocol, baud, opts, cycles, target, tmp: Path) -> None:
         bus.open()
         assert bus.ping() == IDS, 'not every emulated servo answered'
         durations = []
+        clean = []  # cycles in which every servo answered
         failures = 0
         for k in range(cycles + 5):
             t0 = time.perf_counter()
@@ -70,7 +71,10 @@ def run_case(name, protocol, baud, opts, cycles, target, tmp: Path) -> None:
             dt = time.perf_counter() - t0
             if k >= 5:  # warm-up
                 durations.append(dt)
-                failures += len(result.timeouts) + len(result.errors)
+                bad = len(result.timeouts) + len(result.errors)
+                failures += bad
+                if not bad:
+                    clean.append(dt)
         bus.close()
     finally:
         emulator.terminate()
@@ -80,8 +84,10 @@ def run_case(name, protocol, baud, opts, cycles, target, tmp: Path) -> None:
     p95 = sorted(durations)[int(0.95 * len(durations)) - 1] * 1e3
     verdict = '' if target is None else ('  PASS' if med <= target else '  FAIL')
     goal = f'{target:6.1f}' if target is not None else '     -'
+    med_ok = statistics.median(clean) * 1e3 if clean else float('nan')
     OUT.write(f'{name:48s} {limit:8.2f} {goal} {med:8.2f} {p95:8.2f} {max(durations) * 1e3:8.2f} '
-              f'{med / limit:6.3f} {failures:5d}{verdict}\n')
+              f'{med / limit:6.3f} {failures:5d}/{len(durations) * len(IDS):<5d} {med_ok:8.2f}'
+              f'{verdict}\n')
 
 
 def main() -> None:
@@ -89,7 +95,8 @@ def main() -> None:
               'wire timing\n')
     OUT.write(f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs\n')
     OUT.write(f'{"case":48s} {"limit ms":>8s} {"target":>6s} {"median":>8s} {"p95":>8s} '
-              f'{"max":>8s} {"ratio":>6s} {"fails":>5s}\n')
+              f'{"max":>8s} {"ratio":>6s} {"failed/reads":>11s} {"med ok":>8s}\n')
+    OUT.write('(median ok: median of the cycles in which every servo answered in time)\n')
     with tempfile.TemporaryDirectory() as tmp:
         for case in CASES:
             run_case(*case, Path(tmp))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+import struct
 
 from myrmex_hw.errors import DynamixelProtocolError
 
@@ -103,10 +104,27 @@ def _make_table() -> tuple[int, ...]:
 _TABLE = _make_table()
 
 
+_TABLE16: list[int] = []
+
+
+def _table16() -> list[int]:
+    # A 16-bit register shifts out completely after two bytes, so the CRC of the pair
+    # (hi, lo) from state c is the CRC from state 0 of the word c ^ (hi << 8 | lo).
+    if not _TABLE16:
+        t8 = _TABLE
+        _TABLE16.extend(((t8[hi] << 8) & 0xFFFF) ^ t8[(t8[hi] >> 8) ^ lo]
+                        for hi in range(256) for lo in range(256))
+    return _TABLE16
+
+
 def crc16(data: bytes, crc: int = 0) -> int:
     """CRC-16/BUYPASS (poly 0x8005, init ``crc``, unreflected) of ``data``."""
-    for b in data:
-        crc = ((crc << 8) ^ _TABLE[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
+    table = _table16()
+    n = len(data)
+    for word in struct.unpack_from(f'>{n // 2}H', data):
+        crc = table[crc ^ word]
+    if n % 2:
+        crc = ((crc << 8) ^ _TABLE[((crc >> 8) ^ data[-1]) & 0xFF]) & 0xFFFF
     return crc
 
 
