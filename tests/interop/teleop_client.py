@@ -55,6 +55,17 @@ def main() -> int:
             rclpy.spin_once(node, timeout_sec=0.02)
         return latest[-1]
 
+    def settle(stop: Twist, label: str) -> dict[str, float]:
+        """Zero command for 3 s ('k' in teleop_twist_keyboard), then none for 2 s (key released);
+        the motion during the last 2 s."""
+        stopped = hold(stop, 3.0)
+        rest = hold(None, 2.0)
+        dyaw = yaw_of(rest) - yaw_of(stopped)
+        return {f'stop_{label}_m': math.hypot(
+                    rest.pose.pose.position.x - stopped.pose.pose.position.x,
+                    rest.pose.pose.position.y - stopped.pose.pose.position.y),
+                f'stop_{label}_yaw_rad': math.atan2(math.sin(dyaw), math.cos(dyaw))}
+
     try:
         while not latest and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -73,19 +84,17 @@ def main() -> int:
         heading = yaw_of(start)
         report['walk_forward_m'] = math.cos(heading) * dx + math.sin(heading) * dy
         report['walk_lateral_m'] = -math.sin(heading) * dx + math.cos(heading) * dy
+        report.update(settle(stop, 'after_walk'))
+        before_turn = latest[-1]
         turn = Twist()
         turn.angular.z = 0.3
         turned = hold(turn, 5.0)
-        dyaw = yaw_of(turned) - yaw_of(walked)
+        dyaw = yaw_of(turned) - yaw_of(before_turn)
         report['turn_yaw_rad'] = math.atan2(math.sin(dyaw), math.cos(dyaw))
-        stopped = hold(stop, 2.0)  # 'k' in teleop_twist_keyboard; the gait settles
-        rest = hold(None, 2.0)     # key released: nothing is published
-        report['stop_motion_m'] = math.hypot(
-            rest.pose.pose.position.x - stopped.pose.pose.position.x,
-            rest.pose.pose.position.y - stopped.pose.pose.position.y)
-        dyaw = yaw_of(rest) - yaw_of(stopped)
-        report['stop_yaw_rad'] = math.atan2(math.sin(dyaw), math.cos(dyaw))
+        report.update(settle(stop, 'after_turn'))
         report['sim_seconds'] = sim_now()
+        report['z_m'] = [m.pose.pose.position.z for m in (start, walked, before_turn, turned,
+                                                            latest[-1])]
         sys.stdout.write(json.dumps(report) + '\n')
     finally:
         node.destroy_node()
