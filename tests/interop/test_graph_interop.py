@@ -140,3 +140,15 @@ def test_robot2_sees_its_description_under_the_remapped_name(
                              QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     assert rclpy_context.spin_until(lambda: bool(got), 30.0)
     assert got[0].count('<joint ') >= 18
+
+
+def test_description_publisher_refuses_a_missing_urdf(ros_domain: int) -> None:
+    from myrmex_control.bringup.launcher import find_executable
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    exe = find_executable('myrmex_control', 'description_publisher', env)
+    proc = subprocess.run([str(exe), '--ros-args', '-p', 'urdf_path:=/nonexistent/robot.urdf'],
+                          env=env, capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 1
+    assert 'urdf_path: no file /nonexistent/robot.urdf' in proc.stderr + proc.stdout
