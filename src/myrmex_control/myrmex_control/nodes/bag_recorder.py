@@ -203,8 +203,9 @@ class BagRecorder(Node):
         writer = getattr(self, 'writer', None)
         if writer is not None:
             meta = writer.close()
-            # The context may already be shut down: log without the /rosout publisher.
-            rclpy.logging.get_logger('bag_recorder').info(
+            # The context may already be shut down: log under a name no node's /rosout
+            # publisher handles.
+            rclpy.logging.get_logger('myrmex_bag').info(
                 f'closed {self.output}: {meta.message_count} messages on '
                 f'{len(meta.topics)} topics')
         super().destroy_node()
