@@ -104,25 +104,39 @@ class ServoBank:
                                 self.q_upper)
         self.target = self.setpoint.copy()
         self.rate = np.zeros_like(self.setpoint)
+        self.speed = np.full_like(self.setpoint, spec.no_load_speed)
 
     @property
     def size(self) -> int:
         """Number of servos."""
         return int(self.setpoint.shape[0])
 
-    def command(self, indices: NDArray[np.intp], q_target: NDArray[np.float64]) -> int:
+    def command(self, indices: NDArray[np.intp], q_target: NDArray[np.float64],
+                speed: NDArray[np.float64] | None = None) -> int:
         """Set new targets for the servos ``indices`` (rad); returns how many were clamped.
 
         Targets outside the joint limits are clamped to them, as the servo's end-point
         settings would.
+
+        Args:
+            indices: servo indices, ``(k,)``.
+            q_target: targets, rad, ``(k,)``.
+            speed: speed to move at, rad/s, ``(k,)`` (the HMI "set speed" command); 0 or
+                ``None`` means the no-load speed, and faster values are capped at it.
         """
         q = np.asarray(q_target, dtype=np.float64)
         clipped = np.clip(q, self.q_lower[indices], self.q_upper[indices])
         self.target[indices] = clipped
+        limit = self.spec.no_load_speed
+        if speed is None:
+            self.speed[indices] = limit
+        else:
+            s = np.abs(np.asarray(speed, dtype=np.float64))
+            self.speed[indices] = np.where(s > 0.0, np.minimum(s, limit), limit)
         return int(np.count_nonzero(clipped != q))
 
     def update(self, dt: float) -> NDArray[np.float64]:
-        """Move every set-point towards its target by at most ``no_load_speed · dt``.
+        """Move every set-point towards its target by at most its speed × ``dt``.
 
         Args:
             dt: time step, s.
@@ -130,7 +144,7 @@ class ServoBank:
         Returns:
             the new set-points, rad, shape ``(n,)`` (a view; do not modify).
         """
-        step = self.spec.no_load_speed * dt
+        step = self.speed * dt
         delta = np.minimum(np.maximum(self.target - self.setpoint, -step), step)
         self.setpoint += delta
         self.rate = delta / dt

@@ -206,6 +206,7 @@ class Simulator:
             raise
         self.bus: BusSchedule | None = None
         self._pending = self.servos.target.copy()
+        self._pending_speed = np.zeros(3 * N_LEGS)
         self._readback = self._q_true.copy()
         self._readback_prev = self._q_true.copy()
         self._readback_t = np.zeros(3 * N_LEGS)
@@ -275,17 +276,22 @@ class Simulator:
         return self.steps % self._every[output] == 0
 
     # ------------------------------------------------------------------ commands
-    def command(self, names: Sequence[str], positions: Sequence[float]) -> None:
+    def command(self, names: Sequence[str], positions: Sequence[float],
+                velocities: Sequence[float] = ()) -> None:
         """Set servo targets by joint name (rad); refuses the whole message on any fault.
 
         Targets outside the joint limits are clamped (counted in ``clamped_commands``).
+        ``velocities`` (rad/s, optional, one per name) set the speed each servo moves at,
+        as the HMI "set speed" command does: the magnitude is used, 0 means full speed.
 
         Raises:
-            CommandError: length mismatch, unknown joint or non-finite position; nothing
-                moves.
+            CommandError: length mismatch, unknown joint or non-finite value; nothing moves.
         """
         if len(names) != len(positions):
             msg = (f'joint_commands: {len(names)} names but {len(positions)} positions')
+            raise CommandError(msg)
+        if len(velocities) not in (0, len(names)):
+            msg = (f'joint_commands: {len(names)} names but {len(velocities)} velocities')
             raise CommandError(msg)
         unknown = [n for n in names if n not in self._name_index]
         if unknown:
@@ -296,12 +302,19 @@ class Simulator:
         if bad:
             msg = f'joint_commands: non-finite position for {", ".join(bad)}'
             raise CommandError(msg)
+        v = np.asarray(velocities, dtype=np.float64) if len(velocities) else None
+        if v is not None:
+            bad = [n for n, x in zip(names, v, strict=True) if not math.isfinite(x)]
+            if bad:
+                msg = f'joint_commands: non-finite velocity for {", ".join(bad)}'
+                raise CommandError(msg)
         idx = np.fromiter((self._name_index[n] for n in names), np.intp, len(names))
         if self.bus is not None:
             self._pending[idx] = np.clip(q, self.servos.q_lower[idx], self.servos.q_upper[idx])
+            self._pending_speed[idx] = 0.0 if v is None else v
             self.clamped_commands += int(np.count_nonzero(self._pending[idx] != q))
         else:
-            self.clamped_commands += self.servos.command(idx, q)
+            self.clamped_commands += self.servos.command(idx, q, v)
 
     def command_array(self, q: NDArray[np.float64]) -> None:
         """Set all 18 targets (rad), ``(18,)`` or ``(6, 3)`` in leg order."""
@@ -320,7 +333,8 @@ class Simulator:
         q = self.robot.joint_positions()
         if self.bus is not None:
             for j in self.bus.advance(self.t):
-                self.servos.command(np.array([j]), self._pending[j:j + 1])
+                self.servos.command(np.array([j]), self._pending[j:j + 1],
+                                    self._pending_speed[j:j + 1])
                 self._readback_prev[j] = self._readback[j]
                 self._readback_t_prev[j] = self._readback_t[j]
                 self._readback[j] = q[j]

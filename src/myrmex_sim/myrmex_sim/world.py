@@ -108,9 +108,11 @@ class RobotBody:
                 pb.changeDynamics(body, link, lateralFriction=FOOT_FRICTION,
                                   physicsClientId=client)
         # Solve only touching contacts: the near-misses of the tibiae (within the default
-        # processing margin) otherwise cost about a third of every step.
+        # processing margin) otherwise cost about a third of every step. Friction anchors
+        # correct the drift of sticking contacts: without them a few solver iterations let
+        # standing feet creep (18 mm in a 40 mm body shift at 10 iterations, 0.4 mm with).
         for link in range(-1, pb.getNumJoints(body, physicsClientId=client)):
-            pb.changeDynamics(body, link, contactProcessingThreshold=0.0,
+            pb.changeDynamics(body, link, contactProcessingThreshold=0.0, frictionAnchor=1,
                               physicsClientId=client)
 
     def fix_massless_links(self, names: set[str]) -> None:

@@ -134,7 +134,7 @@ class SimNode(Node):
     # ---------------------------------------------------------------- commands
     def _on_command(self, msg: JointState) -> None:
         try:
-            self._sim.command(list(msg.name), list(msg.position))
+            self._sim.command(list(msg.name), list(msg.position), list(msg.velocity))
         except CommandError as exc:
             self.rejected += 1
             self.get_logger().warning(f'{exc} (command ignored)',
