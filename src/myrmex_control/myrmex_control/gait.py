@@ -383,6 +383,8 @@ class GaitPlanner:
         self._recentred = np.zeros(6, dtype=int)
         self._p_pred = self.neutral.copy()
         self._twist = np.zeros(3)  # vx, vy, wz actually published
+        self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
+                                 bool] | None = None
         self.status = GaitStatus()
 
     # -- configuration
@@ -412,7 +414,8 @@ class GaitPlanner:
 
     @property
     def predicted_feet(self) -> FloatArray:
-        """``(6, 3)`` m, the planner's estimate of the stance feet in base_link."""
+        """``(6, 3)`` m, the planner's estimate of the feet in base_link (stance legs; a
+        swing leg keeps its lift-off point until it lands on its AEP)."""
         return self._p_pred.copy()
 
     # -- the step
@@ -477,7 +480,10 @@ class GaitPlanner:
         limited = False
         if not stale:
             assert cmd is not None
-            target, limited = self.limit_command(cmd.vx, cmd.vy, cmd.wz)
+            key = (cmd.vx, cmd.vy, cmd.wz, self._active)
+            if self._limit_cache is None or self._limit_cache[0] != key:
+                self._limit_cache = (key, *self.limit_command(cmd.vx, cmd.vy, cmd.wz))
+            target, limited = self._limit_cache[1].copy(), self._limit_cache[2]
         moving = (math.hypot(target[0], target[1]) > self._active.deadband_speed
                   or abs(target[2]) > self._active.deadband_yaw)
         pending = cfg_new.pattern_key() != self._active.pattern_key()
@@ -530,7 +536,8 @@ class GaitPlanner:
             self.phase = (self.phase + dt / cfg.cycle_time) % 1.0
             window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
             t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
-            p_meas = self._measured_feet(q_meas)
+            p_meas: FloatArray | None = None
+            measured = False
             for i in range(6):
                 if not window[i]:
                     self._window_used[i] = False
@@ -545,6 +552,8 @@ class GaitPlanner:
                 if self._swings[i] is None and not self._window_used[i]:
                     self._window_used[i] = True
                     if self._may_lift(i):
+                        if not measured:  # FK only on the ticks that need a lift-off point
+                            p_meas, measured = self._measured_feet(q_meas), True
                         pep = p_meas[i] if p_meas is not None and np.all(
                             np.isfinite(p_meas[i])) else self._p_pred[i]
                         if self.mode is GaitMode.STOPPING:
@@ -560,7 +569,6 @@ class GaitPlanner:
                     q, qd, _ = swing.spline.evaluate(tau)
                     position[i] = q
                     velocity[i] = qd / t_sw
-                    self._p_pred[i] = swing.curve.evaluate(tau)[0]
 
             if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
                     and not self.in_swing.any()):
