@@ -85,6 +85,8 @@ def test_metadata_agrees_with_the_files(tmp_path: Path, kind: str) -> None:
     sent = write_bag(bag, OPTIONS[kind])
     doc = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert doc['version'] == 9 and doc['storage_identifier'] == 'mcap'
+    assert doc['ros_distro'] == 'jazzy'
+    assert isinstance(doc['custom_data'], dict)  # rosbag2 (yaml-cpp) reads it as a map
     assert doc['message_count'] == len(sent)
     assert doc['relative_file_paths'] == [f['path'] for f in doc['files']]
     assert sum(f['message_count'] for f in doc['files']) == len(sent)

@@ -107,7 +107,8 @@ class BagMetadata:
                 }
                 for f in self.files
             ],
-            'custom_data': self.custom_data,
+            # yaml-cpp reads custom_data as a map: write {} rather than null when empty.
+            'custom_data': dict(self.custom_data or {}),
             'ros_distro': self.ros_distro,
         }}
 
@@ -170,7 +171,7 @@ class BagMetadata:
                 storage_identifier=str(info.get('storage_identifier', 'mcap')),
                 compression_format=str(info.get('compression_format', '') or ''),
                 compression_mode=str(info.get('compression_mode', '') or ''),
-                custom_data=info.get('custom_data'),
+                custom_data=dict(info.get('custom_data') or {}) or None,
                 ros_distro=str(info.get('ros_distro', '') or ''),
                 version=int(info['version']),
             )
