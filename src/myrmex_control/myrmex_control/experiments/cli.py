@@ -97,7 +97,7 @@ def _plan(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]
             # The rig's script runs on sim time from 0: no settle shift.
             run = replace(run, duration=duration, settle=0.0)
             if exp.params.get('legs') == 3:
-                schedule = spec.held_swing((2, 4, 6), _stand_angles())
+                schedule = spec.held_swing((2, 4, 6), _lifted_angles())
                 run = replace(run, schedule=schedule, gait=False)
                 hold = schedule(0.0)
         elif exp.kind == 'walk' and run.scenario != 'flat':
@@ -109,11 +109,23 @@ def _plan(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]
     return plan, params
 
 
-def _stand_angles() -> dict[str, float]:
-    from myrmex_control.posture import JOINT_NAMES
-    from myrmex_kinematics.model import load_model
+def _lifted_angles(lift: float = 0.06, tuck: float = 0.0) -> dict[str, float]:
+    """Joint angles of every leg with its foot ``lift`` m above and ``tuck`` m inside its stance.
 
-    q = load_model().q_stand.reshape(18)
+    The legs held in swing on the three-leg platform hang clear of the tilting plate (the
+    pedestals give 60 mm; at 20 deg the plate rises about 80 mm under the front feet).
+    """
+    import numpy as np
+
+    from myrmex_control.posture import JOINT_NAMES
+    import myrmex_kinematics as mk
+
+    model = mk.load_model()
+    feet = np.array(model.p_base_foot_stand, dtype=float)
+    feet[:, 2] += lift
+    feet[:, :2] -= tuck * feet[:, :2] / np.linalg.norm(feet[:, :2], axis=1, keepdims=True)
+    res = mk.ik(model, feet)
+    q = np.where(np.asarray(res.success)[:, None], res.q, model.q_stand).reshape(18)
     return {name: float(v) for name, v in zip(JOINT_NAMES, q, strict=True)}
 
 
