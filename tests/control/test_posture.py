@@ -254,3 +254,15 @@ def test_support_margin_signs() -> None:
 
 def test_joint_names_match_the_model() -> None:
     assert tuple(MODEL.joint_names) == JOINT_NAMES
+
+
+def test_touchdown_starts_the_stance_from_the_measured_angles() -> None:
+    core = PostureCore(MODEL, PostureConfig())
+    swing = {'leg1_thigh': 0.1, 'leg1_femur': -0.7, 'leg1_tibia': 1.6}
+    _, state = core.tick(0.0, PostureState(), inputs_for(0.0, 0.0, 0.0, MODEL.q_stand, swing))
+    assert state.swing_mask.tolist() == [True] + [False] * 5
+    measured = MODEL.q_stand.copy()
+    measured[0] = [0.1, -0.6, 1.55]  # the foot met the ground before its last target
+    cmd, state = core.tick(0.075, state, inputs_for(0.075, 0.0, 0.0, measured))
+    assert cmd.stance.all()
+    np.testing.assert_allclose(cmd.q[0], measured[0], atol=1e-9)
