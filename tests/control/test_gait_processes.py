@@ -52,6 +52,15 @@ def test_fusion_and_gait_processes_answer_their_inputs(launch_nodes, rclpy_conte
         pub_cmd.publish(cmd)
         rclpy_context.spin_for(0.01)
     assert rclpy_context.spin_until(lambda: len(fused) > 50, timeout=10.0), graph.log
+
+    def walking_seen() -> bool:
+        cmd = Twist()
+        cmd.linear.x = 0.04
+        pub_cmd.publish(cmd)
+        return any(m.name for m in swings)
+
+    assert rclpy_context.spin_until(walking_seen, timeout=15.0), graph.log
+    rclpy_context.spin_for(0.5)
     last = fused[-1]
     q = [last.orientation.x, last.orientation.y, last.orientation.z, last.orientation.w]
     assert math.degrees(tilt_between(q, q_true)) < 0.5

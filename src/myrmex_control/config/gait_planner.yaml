@@ -16,5 +16,5 @@ gait_planner:
     joint_states_timeout: 0.2        # s
     settle_tolerance: 0.006          # m
     knots: 9
-    rate: 100.0                      # Hz
+    rate: 50.0                       # Hz
     diagnostics_period: 1.0          # s

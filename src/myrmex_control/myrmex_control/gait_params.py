@@ -44,7 +44,8 @@ TABLE = ParamTable([
               'point (horizontally) is not re-placed (m)', (0.001, 0.05)),
     ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
               (3, 50)),
-    ParamSpec('rate', 100.0, 'planner tick rate on the node clock (Hz)', (5.0, 1000.0),
+    ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
+              'velocity, so a faster controller can interpolate', (5.0, 1000.0),
               read_only=True),
     ParamSpec('diagnostics_period', 1.0, 'period of the /diagnostics status (s)', (0.05, 60.0),
               read_only=True),
