@@ -112,6 +112,12 @@ def test_sigkill_leaves_a_readable_bag_and_repair_completes_it(
     assert len(values) >= 300, 'messages flushed before the kill were lost'
     assert values == [float(i) for i in range(len(values))], 'not the sent prefix'
 
+    info = subprocess.run([bag_cli.exe, 'info', str(bag)], env=bag_cli.env, capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert info.returncode == 0, info.stderr
+    assert f'Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: {len(values)} |' \
+        in info.stdout  # counted from the unfinished file's chunks
+
     repair = subprocess.run([bag_cli.exe, 'repair', str(bag)], env=bag_cli.env,
                             capture_output=True, text=True, timeout=60, check=False)
     assert repair.returncode == 0, repair.stdout + repair.stderr
