@@ -257,7 +257,7 @@ def test_joint_names_match_the_model() -> None:
 
 
 def test_touchdown_starts_the_stance_from_the_measured_angles() -> None:
-    core = PostureCore(MODEL, PostureConfig())
+    core = PostureCore(MODEL, PostureConfig(height_control=False))
     swing = {'leg1_thigh': 0.1, 'leg1_femur': -0.7, 'leg1_tibia': 1.6}
     _, state = core.tick(0.0, PostureState(), inputs_for(0.0, 0.0, 0.0, MODEL.q_stand, swing))
     assert state.swing_mask.tolist() == [True] + [False] * 5
