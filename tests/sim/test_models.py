@@ -289,3 +289,14 @@ def test_parameter_defaults_are_valid() -> None:
 def test_invalid_parameters_are_refused(overrides: dict[str, object], message: str) -> None:
     with pytest.raises(ParameterConfigError, match=message):
         SIM_PARAMS.validated(overrides)
+
+
+def test_commanded_velocity_sets_the_servo_speed() -> None:
+    bank = ServoBank(HSR5990TG_7V4, np.zeros(3), np.full(3, -2.0), np.full(3, 2.0))
+    bank.command(np.arange(3), np.array([1.0, 1.0, 1.0]), np.array([0.5, -2.0, 0.0]))
+    for _ in range(100):
+        bank.update(0.001)
+    # 0.5 rad/s, |-2| rad/s, and 0 = full speed (7.48 rad/s), for 0.1 s
+    assert bank.setpoint == pytest.approx([0.05, 0.2, HSR5990TG_7V4.no_load_speed * 0.1])
+    bank.command(np.array([0]), np.array([0.0]), np.array([100.0]))   # capped at no-load
+    assert bank.speed[0] == pytest.approx(HSR5990TG_7V4.no_load_speed)

@@ -99,6 +99,10 @@ def test_commands_are_validated(robot: RobotInfo) -> None:
             sim.command(['leg2_femur'], [float('nan')])
         with pytest.raises(CommandError, match='2 names but 1 positions'):
             sim.command(['leg2_femur', 'leg2_tibia'], [0.0])
+        with pytest.raises(CommandError, match='non-finite velocity for leg2_tibia'):
+            sim.command(['leg2_femur', 'leg2_tibia'], [0.0, 0.0], [0.0, math.inf])
+        with pytest.raises(CommandError, match='2 names but 1 velocities'):
+            sim.command(['leg2_femur', 'leg2_tibia'], [0.0, 0.0], [0.0])
         assert np.array_equal(sim.servos.target, before)
         sim.command(['leg1_thigh'], [10.0])                     # clamped to the limit
         assert sim.servos.target[0] == pytest.approx(robot.q_upper[0])
@@ -271,3 +275,26 @@ def test_same_seed_same_run(robot: RobotInfo) -> None:
     assert np.array_equal(np.array([r.accel for r in a.imu]), np.array([r.accel for r in b.imu]))
     assert np.array_equal(np.array([s.position for s in a.truth]),
                           np.array([s.position for s in b.truth]))
+
+
+def test_body_shift_with_commanded_velocities_keeps_the_feet(robot: RobotInfo) -> None:
+    """A closed-chain body shift in 75 ms ticks, as the posture controller sends it."""
+    import myrmex_kinematics as mk
+
+    model = mk.load_model()
+    with Simulator(SimConfig(noise=False), robot) as sim:
+        sim.advance(400)
+        feet0 = sim.robot.tip_positions().copy()
+        x0 = sim.ground_truth().position[0]
+        p_stand = np.asarray(model.p_base_foot_stand)
+        q_prev = robot.q_stand.copy()
+        for k in range(1, 15):
+            shift = 0.04 * min(1.0, k / 13)
+            q = np.asarray(mk.ik(model, p_stand - np.array([shift, 0.0, 0.0])).q).reshape(-1)
+            sim.command(JOINT_NAMES, q.tolist(), ((q - q_prev) / 0.075).tolist())
+            q_prev = q
+            sim.advance(30)
+        sim.advance(200)
+        slip = np.abs(sim.robot.tip_positions() - feet0)[:, :2].max()
+        assert sim.ground_truth().position[0] - x0 == pytest.approx(0.04, abs=0.003)
+        assert slip < 0.002
