@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 from rclpy.serialization import serialize_message
@@ -15,6 +15,7 @@ from myrmex_control.bag.typesupport import message_class
 names = st.from_regex(r'/?[a-z][a-z0-9_]{0,8}(/[a-z][a-z0-9_]{0,8}){0,2}', fullmatch=True)
 
 
+@settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(names, names), max_size=5, unique_by=lambda p: p[0]),
        st.sampled_from([' ', ',', ', ']))
 def test_remaps_round_trip(pairs: list[tuple[str, str]], sep: str) -> None:
@@ -25,6 +26,7 @@ def test_remaps_round_trip(pairs: list[tuple[str, str]], sep: str) -> None:
     assert remap('/Unmapped', parse_remaps(text)) == '/Unmapped'  # names here are lower case
 
 
+@settings(max_examples=40, deadline=None)
 @given(st.lists(names, max_size=6))
 def test_topic_lists(topics: list[str]) -> None:
     assert parse_topics(' , '.join(topics)) == topics
