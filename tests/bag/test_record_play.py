@@ -268,3 +268,19 @@ def test_cli_info_export(bag_cli: Any, tmp_path: Path) -> None:
     header = lines[0].split(',')
     assert header[:3] == ['log_time_s', 'stamp_s', 'header.stamp.sec']
     assert 'position[17]' in header and 'name[0]' in header
+
+
+def test_play_loops_until_stopped(rclpy_context: Any, bag_cli: Any, tmp_path: Path) -> None:
+    bag = tmp_path / 'loop'
+    recorded = write_timing_bag(bag, count=20)
+    node = rclpy_context.node('loop_listener')
+    got: list[Any] = []
+    node.create_subscription(JointState, '/joint_states', got.append, QoSProfile(depth=500))
+    player = bag_cli('play', str(bag), '--topics', '/joint_states', '--loop', '--rate', '4',
+                     '--wait-for-subscribers', '30')
+    assert rclpy_context.spin_until(lambda: len(got) >= 3 * len(recorded), 60.0), len(got)
+    assert player.poll() is None  # still playing
+    player.send_signal(signal.SIGINT)
+    assert player.wait(timeout=20) == 0
+    first = [round(m.position[0] * 100) for m in got[:3 * len(recorded)]]
+    assert first == list(range(len(recorded))) * 3
