@@ -32,10 +32,10 @@ STOCK_MODULES = {'__future__', 'json', 'sys', 'time', 'typing', 'rclpy', 'rcl_in
                  'std_msgs', 'sensor_msgs', 'geometry_msgs'}
 
 
-def imu_bag(path: Path, seconds: float = 150.0, rate: float = 50.0) -> Path:
+def imu_bag(path: Path, seconds: float = 150.0, rate: float = 50.0,
+            t0: int = 1_750_000_000_000_000_000) -> Path:
     """A stationary, level IMU at ``rate`` Hz, long enough to outlast the test (no loop:
     imu_fusion rightly refuses stamps that go back in time)."""
-    t0 = 1_750_000_000_000_000_000
     with BagWriter(path) as writer:
         writer.add_topic('/imu/data_raw', 'sensor_msgs/msg/Imu', [reliable_profile()])
         writer.add_topic('/imu/mag', 'sensor_msgs/msg/MagneticField', [reliable_profile()])
@@ -152,3 +152,31 @@ def test_description_publisher_refuses_a_missing_urdf(ros_domain: int) -> None:
                           env=env, capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 1
     assert 'urdf_path: no file /nonexistent/robot.urdf' in proc.stderr + proc.stdout
+
+
+def test_a_sim_time_bag_drives_imu_fusion_on_its_clock(launch_nodes: Any, rclpy_context: Any,
+                                                      tmp_path: Path) -> None:
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Imu as ImuMsg
+
+    t0 = 100_000_000_000  # a recording made on sim time: stamps from 100 s
+    bag = imu_bag(tmp_path / 'simtime', seconds=60.0, t0=t0)
+    launch_nodes([
+        NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',),
+                   parameters={'use_sim_time': True}),
+        NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_player',
+                   arguments=('play', str(bag), '--clock', '100', '--wait-for-subscribers',
+                              '60')),
+    ], wait_topics=['/imu/data', '/clock'])
+    from rosgraph_msgs.msg import Clock
+
+    node = rclpy_context.node('simtime_listener')
+    got: list[Any] = []
+    clock: list[Any] = []
+    node.create_subscription(ImuMsg, '/imu/data', got.append, qos_profile_sensor_data)
+    node.create_subscription(Clock, '/clock', clock.append, 10)
+    assert rclpy_context.spin_until(lambda: len(got) >= 20 and len(clock) >= 20, 60.0)
+    assert all(100 <= c.clock.sec <= 160 for c in clock)
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got]
+    assert all(100.0 <= s <= 160.0 for s in stamps), stamps[:5]
+    assert stamps == sorted(stamps)
