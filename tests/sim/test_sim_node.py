@@ -236,3 +236,28 @@ def test_every_scenario_runs_in_the_node(rclpy_context: Any, scenario: str) -> N
     assert h.spin_until(lambda: stamped_after(0.2), 30.0)
     assert node._sim.config.scenario == scenario
     assert np.all(np.isfinite(probe.last['joint_states'].position))
+
+
+def test_bus_emulation_in_the_node(rclpy_context: Any) -> None:
+    h = rclpy_context
+    node = _sim_node(h, bus_emulation=True, lockstep=True, lockstep_period=0.075,
+                     lockstep_timeout=30.0)
+    probe = Probe(h)
+    q = load_robot_info().q_stand.copy()
+    j = JOINT_NAMES.index('leg6_tibia')                  # the last servo of each bus pass
+    q[j] += 0.05
+    assert node._sim.bus is not None
+    probe.command(q, stamp_ns=0)
+    assert h.spin_until(lambda: node._sim.t_ns == 75_000_000, 10.0)
+    # The read-back of the last servo lags: its frame ends at 72.2 ms, after it began moving.
+    js = probe.last['joint_states']
+    assert js.position[j] < q[j] - 0.04
+    probe.command(q, stamp_ns=75_000_000)
+    probe_t = 150_000_000
+    assert h.spin_until(lambda: node._sim.t_ns == probe_t, 10.0)
+    h.spin_for(0.3)
+    js = probe.last['joint_states']
+    stamp = js.header.stamp.sec * 1_000_000_000 + js.header.stamp.nanosec
+    assert stamp == probe_t
+    # one pass later the read-back shows the move (a stance joint: the other feet resist)
+    assert js.position[j] - (q[j] - 0.05) > 0.03
