@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myrmex_sim.bus import BusSchedule, hmi_frame_time
-from myrmex_sim.errors import CommandError, ModelError
+from myrmex_sim.errors import CommandError
 from myrmex_sim.imu import GRAVITY, ImuNoise, ImuReading, ImuSensor
 from myrmex_sim.robot import JOINT_NAMES, N_LEGS, RobotInfo
 from myrmex_sim.scenarios import Scenario, ScenarioOptions, make_scenario
@@ -434,5 +434,3 @@ def run(steps: int, config: SimConfig | None = None, robot: RobotInfo | None = N
                 log.contacts.append(sim.contacts())
     return log
 
-
-__all__ += ['ModelError']

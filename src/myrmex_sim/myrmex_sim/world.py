@@ -9,7 +9,6 @@ see the rig's true motion, and a stiff motor holds them during the step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
@@ -22,7 +21,7 @@ from myrmex_sim.robot import JOINT_NAMES, N_LEGS
 from myrmex_sim.scenarios import BlockRig, PlatformRig
 from myrmex_sim.terrain import Box, Terrain
 
-__all__ = ['BlockBody', 'PlatformBody', 'RobotBody', 'World', 'quat_to_matrix']
+__all__ = ['BaseState', 'BlockBody', 'PlatformBody', 'RobotBody', 'World', 'quat_to_matrix']
 
 FOOT_FRICTION = 0.9
 GROUND_FRICTION = 1.0
@@ -423,11 +422,3 @@ class World:
         for j in range(n):
             pb.changeDynamics(body, j, lateralFriction=GROUND_FRICTION, physicsClientId=c)
         return BlockBody(c, body, rig)
-
-
-def yaw_quaternion(yaw: float) -> NDArray[np.float64]:
-    """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` rad about z."""
-    return np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
-
-
-__all__ += ['BaseState', 'yaw_quaternion']
