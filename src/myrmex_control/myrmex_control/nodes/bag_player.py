@@ -177,7 +177,7 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     try:
         node = BagPlayer()
-    except (ParameterConfigError, BagError) as exc:
+    except (ParameterConfigError, BagError, OSError) as exc:
         rclpy.logging.get_logger('bag_player').fatal(f'cannot start: {exc}')
         try_shutdown()
         return 1

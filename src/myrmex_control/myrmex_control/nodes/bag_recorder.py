@@ -269,7 +269,7 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     try:
         node = BagRecorder()
-    except (ParameterConfigError, BagError) as exc:
+    except (ParameterConfigError, BagError, OSError) as exc:
         rclpy.logging.get_logger('bag_recorder').fatal(f'cannot start: {exc}')
         try_shutdown()
         return 1
