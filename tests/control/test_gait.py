@@ -140,13 +140,14 @@ def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed():
     for rec in plant.log:
         assert rec['mask'].sum() == 3
         assert not rec['messages']
-    assert plant.x == pytest.approx(0.06 * 9.0, abs=0.02)  # minus the 0.2 s ramp
+    assert plant.x == pytest.approx(0.06 * (9.0 - 0.75 / 2), abs=0.01)  # minus the start ramp
     assert abs(plant.y) < 1e-9 and abs(plant.yaw) < 1e-9
-    # the feet stay within half a stride (+ the start-up step) of their neutral points
-    feet = np.array([r['feet'] for r in plant.log[300:]])
+    # the feet stay within half a stride of their neutral points, from the first step on
+    feet = np.array([r['feet'] for r in plant.log])
     offset = np.abs(feet[..., 0] - MODEL.p_base_foot_stand[:, 0])
     stride = 0.06 * 0.5 * 1.5
-    assert offset.max() < 0.5 * stride + 2e-3
+    assert offset.max() < 0.5 * stride + 1e-3
+    assert offset[:150].max() < 0.5 * stride + 1e-3  # the first cycle too
 
 
 @pytest.mark.parametrize('gait', ['ripple', 'wave'])

@@ -24,7 +24,9 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twi
 1. The command (``vx, vy`` m/s, ``wz`` rad/s in ``base_link``) is dropped if older than
    ``cmd_timeout``; it is limited to ``max_speed`` / ``max_yaw_rate`` and so that no foot
    travels more than ``stride_length`` during a stance; the published twist follows it with
-   the acceleration limits.
+   the acceleration limits, and when a pattern starts (from standing or after a switch) with
+   a linear ramp over the first stance, so that the legs starting their stance at neutral
+   travel half a stride, like every later stance.
 2. The phase advances; a leg whose swing window opens *lifts off*: its PEP is its measured
    foot (FK of ``measured_q``; the planner's own prediction if there is no measurement),
    its AEP is where the foot must touch down so that, carried back by the expected body
@@ -381,6 +383,7 @@ class GaitPlanner:
         self._swings: list[_Swing | None] = [None] * 6
         self._window_used = np.zeros(6, dtype=bool)
         self._recentred = np.zeros(6, dtype=int)
+        self._pattern_start: float | None = None
         self._p_pred = self.neutral.copy()
         self._twist = np.zeros(3)  # vx, vy, wz actually published
         self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
@@ -498,6 +501,7 @@ class GaitPlanner:
                 self.phase = 0.0
                 self._window_used[:] = False
                 self._recentred[:] = 0
+                self._pattern_start = t
         elif pending:
             self.mode = GaitMode.SWITCHING
         elif moving:
@@ -510,13 +514,20 @@ class GaitPlanner:
         # 3. the published twist follows the expected one within the acceleration limits
         cfg = self._active
         if dt > 0.0:
+            accel, yaw_accel = cfg.max_accel, cfg.max_yaw_accel
+            t_sp = cfg.duty_factor * cfg.cycle_time
+            if self._pattern_start is not None and t - self._pattern_start < t_sp:
+                # Start-up: the legs that do not swing first start their stance at neutral,
+                # not at their AEP; a linear ramp over that first stance makes them travel
+                # half a stride, so their first PEP is the steady-state one.
+                accel = min(accel, math.hypot(expected[0], expected[1]) / t_sp)
+                yaw_accel = min(yaw_accel, abs(float(expected[2])) / t_sp)
             dv = expected[:2] - self._twist[:2]
             n = float(np.linalg.norm(dv))
-            if n > cfg.max_accel * dt:
-                dv *= cfg.max_accel * dt / n
+            if n > accel * dt:
+                dv *= accel * dt / n
             self._twist[:2] += dv
-            dw = float(np.clip(expected[2] - self._twist[2], -cfg.max_yaw_accel * dt,
-                               cfg.max_yaw_accel * dt))
+            dw = float(np.clip(expected[2] - self._twist[2], -yaw_accel * dt, yaw_accel * dt))
             self._twist[2] += dw
         if self.mode is GaitMode.STANDING:
             self._twist[:] = 0.0
@@ -576,6 +587,7 @@ class GaitPlanner:
                     self._active = self.config
                     self.phase = 0.0
                     self._window_used[:] = False
+                    self._pattern_start = t
                     self.mode = GaitMode.WALKING if moving else GaitMode.STOPPING
                 if self.mode is GaitMode.STOPPING and self._settled().all() and np.allclose(
                         self._twist, 0.0, atol=1e-9):
