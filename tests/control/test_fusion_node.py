@@ -119,3 +119,61 @@ def test_runtime_gain_change_is_checked(rclpy_context, fusion):
     result = node.set_parameters([Parameter('accel_gate_low', value=0.5)])[0]
     assert not result.successful
     assert 'accel_gate_high' in result.reason
+
+
+class _FakeContext:
+    def __init__(self, ticks: int) -> None:
+        self.ticks = ticks
+
+    def ok(self) -> bool:
+        return self.ticks > 0
+
+
+class _FakeLogger:
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def error(self, text, throttle_duration_sec=None) -> None:
+        self.errors.append(text)
+
+
+class _FakeNode:
+    def __init__(self, ticks: int) -> None:
+        self.context = _FakeContext(ticks)
+        self.logger = _FakeLogger()
+
+    def get_logger(self):
+        return self.logger
+
+
+class _FakeExecutor:
+    def __init__(self, node, failures) -> None:
+        self.node, self.failures, self.removed = node, list(failures), False
+
+    def add_node(self, node) -> None:
+        assert node is self.node
+
+    def remove_node(self, node) -> None:
+        self.removed = True
+
+    def spin_once(self, timeout_sec=None) -> None:
+        self.node.context.ticks -= 1
+        if self.failures:
+            raise self.failures.pop(0)
+
+
+def test_resilient_spin_drops_unconvertible_messages_only():
+    from myrmex_control.nodes.resilient_spin import TAKE_FAILURE, spin
+
+    take = RuntimeError(f"{TAKE_FAILURE} '0' to Python object (#define PYBIND11_...)")
+    node = _FakeNode(ticks=5)
+    executor = _FakeExecutor(node, [take, take])
+    assert spin(node, executor) == 2
+    assert executor.removed and len(node.logger.errors) == 2
+    assert 'dropped (2 so far)' in node.logger.errors[-1]
+
+    node = _FakeNode(ticks=5)
+    executor = _FakeExecutor(node, [RuntimeError('a real bug in a callback')])
+    with pytest.raises(RuntimeError, match='a real bug in a callback'):
+        spin(node, executor)
+    assert executor.removed

@@ -32,6 +32,7 @@ from std_msgs.msg import Header
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter
 from myrmex_control.fusion_params import TABLE, config_from_params
+from myrmex_control.nodes.resilient_spin import spin
 from myrmex_control.quaternion import quat_to_euler
 from myrmex_kinematics.params import ParameterConfigError
 
@@ -165,7 +166,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = ImuFusionNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterConfigError as exc:

@@ -31,6 +31,7 @@ from std_msgs.msg import Header
 from myrmex_control.errors import GaitError
 from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
+from myrmex_control.nodes.resilient_spin import spin
 from myrmex_kinematics.params import ParameterConfigError
 
 _JOINT_INDEX = {f'leg{i + 1}_{j}': (i, k) for i in range(6)
@@ -140,7 +141,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = GaitPlannerNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterConfigError, GaitError) as exc:
