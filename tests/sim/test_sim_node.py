@@ -261,3 +261,18 @@ def test_bus_emulation_in_the_node(rclpy_context: Any) -> None:
     assert stamp == probe_t
     # one pass later the read-back shows the move (a stance joint: the other feet resist)
     assert js.position[j] - (q[j] - 0.05) > 0.03
+
+
+def test_executable_exits_non_zero_on_a_bad_parameter(ros_domain: int) -> None:
+    import os
+    from pathlib import Path
+    import subprocess
+
+    exe = (Path(__file__).resolve().parents[2] / 'ros2_ws' / 'install' / 'myrmex_sim' / 'lib'
+           / 'myrmex_sim' / 'sim')
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_domain)}
+    done = subprocess.run([str(exe), '--ros-args', '-p', 'imu_rate:=300'], env=env,
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == 1
+    assert 'cannot start: invalid parameters: imu_rate: 300 Hz must divide physics_rate' in (
+        done.stderr + done.stdout)
