@@ -148,12 +148,12 @@ def main(args: list[str] | None = None) -> None:
         if node is not None:
             raise
         rclpy.logging.get_logger('gait_planner').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
         sys.exit(1)
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
 
 
 if __name__ == '__main__':
