@@ -16,6 +16,7 @@ stands still until the tick's command); its stamp stays the tick time.
 
 from __future__ import annotations
 
+from array import array
 import math
 import sys
 import time
@@ -53,6 +54,13 @@ from myrmex_kinematics.params import ParameterConfigError
 _JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
 
 
+def _f64(values: Any) -> array:
+    """(6, 3) float array as the array('d') a message field takes without conversion."""
+    out = array('d')
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
 def _stamp_s(header: Any) -> float:
     return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
 
@@ -76,7 +84,8 @@ class PostureControllerNode(Node):
         self._js_positions = np.full(18, math.nan)
         self._ticks = 0
         self._last_status_log = ''
-        self._pending: Any = None  # (tick time, wall deadline) of a tick waiting for inputs
+        self._pending: Any = None
+        self._names = list(JOINT_NAMES)  # (tick time, wall deadline) of a tick waiting for inputs
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_cmd = self.create_publisher(JointState, 'joint_commands', reliable)
@@ -205,9 +214,9 @@ class PostureControllerNode(Node):
         if cmd.q is not None:
             out = JointState()
             out.header.stamp = stamp
-            out.name = list(JOINT_NAMES)
-            out.position = [float(x) for x in cmd.q.reshape(18)]
-            out.velocity = [float(x) for x in cmd.qdot.reshape(18)]
+            out.name = self._names
+            out.position = _f64(cmd.q)
+            out.velocity = _f64(cmd.qdot)
             self._pub_cmd.publish(out)
             if math.isfinite(cmd.margin):
                 self._pub_margin.publish(Float64(data=float(cmd.margin)))
