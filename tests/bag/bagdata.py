@@ -25,8 +25,10 @@ TOPICS = {
 def make_message(topic: str, i: int) -> Any:
     """The ``i``-th test message of ``topic``; values depend on ``i`` only."""
     if topic == '/joint_states':
+        # effort filled: Fast CDR pads an empty trailing float64 sequence to 8 bytes, which
+        # rosbags' strict size check refuses (a quirk of the encoder, not of the bag).
         msg = JointState(name=JOINTS, position=[0.01 * i + k for k in range(18)],
-                         velocity=[-0.5 * i] * 18)
+                         velocity=[-0.5 * i] * 18, effort=[0.25] * 18)
         msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + i // 100, (i % 100) * 10_000_000
         msg.header.frame_id = 'base_link'
         return msg
