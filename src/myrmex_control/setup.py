@@ -9,7 +9,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def _share(folder: str, pattern: str = '*') -> list[tuple[str, list[str]]]:
-    """Install every file below ``folder`` under ``share/<package>/<folder>``, keeping sub-folders."""
+    """Install every file below ``folder`` under ``share/<package>/<folder>``, with sub-folders."""
     groups: dict[str, list[str]] = {}
     for path in sorted((HERE / folder).rglob(pattern)):
         if path.is_file() and '__pycache__' not in path.parts:
@@ -33,7 +33,10 @@ setup(
     zip_safe=False,
     maintainer='Myrmex developers',
     maintainer_email='dev@myrmex.invalid',
-    description='IMU fusion, tripod/ripple/wave gait and leg trajectory planner, whole-body posture controller; the launcher, bag tools and experiments of Myrmex.',
+    description=(
+        'IMU fusion, tripod/ripple/wave gait and leg trajectory planner, whole-body '
+        'posture controller; the launcher, bag tools and experiments of Myrmex.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
