@@ -26,17 +26,32 @@ def feet(q: Any) -> Any:
     return mk.fk(MODEL, q)
 
 
-def drive(rclpy_context: Any, graph: Any, schedule: Any, seconds: float) -> ExperimentDriver:
+def drive(rclpy_context: Any, graph: Any, schedule: Any, seconds: float,
+          until: Any = None) -> ExperimentDriver:
+    """Spin the driver until ``seconds`` of sim time have passed or ``until(driver)`` holds."""
     from rclpy.parameter import Parameter
 
     driver = rclpy_context.add(ExperimentDriver(
         schedule, context=rclpy_context.context,
         parameter_overrides=[Parameter('use_sim_time', value=True)]))
-    ok = rclpy_context.spin_until(
-        lambda: (graph.check() or True) and driver.t0 is not None
-        and driver.elapsed() >= seconds, timeout=240.0)
+
+    def done() -> bool:
+        graph.check()
+        if driver.t0 is None:
+            return False
+        return driver.elapsed() >= seconds or (until is not None and until(driver))
+
+    ok = rclpy_context.spin_until(done, timeout=240.0)
     assert ok, f'sim time reached only {driver.elapsed():.2f} s\n{graph.log[-4000:]}'
     return driver
+
+
+def travelled(driver: ExperimentDriver) -> float:
+    """Horizontal distance (m) of the body from its first ground-truth sample."""
+    if driver.rec.count('gt') < 2:
+        return 0.0
+    _, gt = driver.rec.series('gt')
+    return float(np.hypot(*(gt[-1, :2] - gt[0, :2])))
 
 
 def sim_graph(scenario: str, period: float, gait: bool) -> list:
@@ -55,12 +70,14 @@ def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rcl
     def schedule(t: float) -> Setpoint:
         return walk()(t - settle) if t >= settle else Setpoint(cmd_vel=(0.0, 0.0, 0.0))
 
-    driver = drive(rclpy_context, graph, schedule, settle + 0.5 / 0.06 + 1.0)
-    t_gt, gt = driver.rec.series('gt')
-    moved = float(np.hypot(*(gt[-1, :2] - gt[0, :2])))
+    # Walk until 0.5 m are covered (at most 1.5 times the nominal time at 0.06 m/s).
+    driver = drive(rclpy_context, graph, schedule, settle + 1.5 * 0.5 / 0.06,
+                   until=lambda d: travelled(d) >= 0.5)
+    t_gt, _ = driver.rec.series('gt')
+    moved = travelled(driver)
     tm, margins = margin_series(driver.rec, feet)
     walking = tm >= t_gt[0] + settle
-    assert moved >= 0.45, f'walked {moved:.3f} m of 0.5 m'
+    assert moved >= 0.5, f'walked {moved:.3f} m of 0.5 m in {driver.elapsed() - settle:.1f} s'
     assert np.all(np.nan_to_num(margins[walking], nan=-1.0) > 0.0), (
         f'CoG outside the support polygon in {np.mean(margins[walking] <= 0):.1%} of samples, '
         f'minimum margin {np.nanmin(margins[walking]):.3f} m')

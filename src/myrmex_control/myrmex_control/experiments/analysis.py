@@ -112,6 +112,7 @@ def _walk_metrics(rec: Recording, t0: float, feet_fn: FeetFn | None,
 
 
 def _steps_metrics(rec: Recording, t0: float) -> dict[str, float]:
+    """Achieved and commanded displacement per axis over each outward ramp (mm or deg)."""
     t, gt = rec.series('gt')
     tt = t - t0
     rp = attitude_from_quats(gt[:, 3:7])
@@ -135,6 +136,7 @@ def _steps_metrics(rec: Recording, t0: float) -> dict[str, float]:
         i1 = int(np.searchsorted(tt, start + ramp + 0.3))
         if i1 >= len(tt) or i0 >= len(tt):
             continue
+        out[f'_start_{axis}'] = start
         if k < 3:
             # Translation in the body's initial heading, mm.
             yaw0 = yaw[i0]
@@ -144,8 +146,23 @@ def _steps_metrics(rec: Recording, t0: float) -> dict[str, float]:
             out[f'{axis}_mm'] = float(d_body[k] * 1000.0)
         else:
             out[f'{axis}_deg'] = float(np.degrees(world[i1, k] - world[i0, k]))
-    out['commanded_mm'] = STEP_COUNT * 1.0
-    out['commanded_deg'] = STEP_COUNT * 1.0
+    # What was actually commanded over the same windows: the published twist, held between
+    # publications (the driver is not part of the lockstep, so under load a publication can
+    # come late and the ramp as received differs from the schedule's 10 steps).
+    t_tw, tw = rec.series('twist_ref')
+    if len(t_tw) > 1:
+        hold = np.diff(t_tw, append=t_tw[-1])
+        for k, axis in enumerate(STEP_AXES):
+            key = f'{axis}_mm' if k < 3 else f'{axis}_deg'
+            if key not in out:
+                continue
+            start = out.pop(f'_start_{axis}')
+            sel = (t_tw - t0 >= start) & (t_tw - t0 < start + ramp + 0.3)
+            total = float(np.sum(tw[sel, k] * hold[sel]))
+            out[f'{key}_commanded'] = total * (1000.0 if k < 3 else float(np.degrees(1.0)))
+    for key in [k for k in out if k.startswith('_start_')]:
+        out.pop(key)
+    out['scheduled'] = STEP_COUNT * 1.0
     return out
 
 

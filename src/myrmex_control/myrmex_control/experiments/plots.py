@@ -111,9 +111,9 @@ def plot_steps(path: Path, title: str, rec: Recording, t0: float) -> None:
     for k, axis in enumerate(STEP_AXES):
         ax = axes[k // 3][k % 3]
         if len(t_tw):
-            dt = np.diff(t_tw, prepend=t_tw[0])
+            dt = np.diff(t_tw, append=t_tw[-1])  # each twist holds until the next one
             scale = 1000.0 if k < 3 else np.degrees(1.0)
-            commanded = np.cumsum(tw[:, k] * dt) * scale
+            commanded = np.concatenate([[0.0], np.cumsum(tw[:, k] * dt)[:-1]]) * scale
             ax.plot(t_tw - t0, commanded, 'k--', lw=1.0, label='commanded')
         ax.plot(t, achieved[:, k], lw=1.0, label='achieved')
         ax.set_title(f'{axis} [{"mm" if k < 3 else "deg"}]', fontsize=9)
