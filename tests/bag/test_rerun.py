@@ -128,6 +128,34 @@ def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
     assert cli.stdout.strip().endswith('PASS')
 
 
+def late_copy(bag: Path, dest: Path, skip_fraction: float) -> Path:
+    """A copy of ``bag`` without its first messages: a recorder started late."""
+    from myrmex_control.bag.reader import BagReader
+    from myrmex_control.bag.writer import BagWriter
+
+    reader = BagReader(bag)
+    messages = list(reader.messages())
+    cut = messages[int(len(messages) * skip_fraction)].log_time_ns
+    with BagWriter(dest) as writer:
+        for info in reader.topics.values():
+            writer.add_topic(info.name, info.type, info.offered_qos_profiles,
+                             info.type_description_hash)
+        for t, node, values in reader.parameter_snapshots():
+            writer.add_parameters(node, values, t)
+        for m in messages:
+            if m.log_time_ns >= cut:
+                writer.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns, m.sequence)
+    return dest
+
+
+def test_rerun_of_a_bag_that_starts_mid_run(controller_bag: Path, tmp_path: Path) -> None:
+    # Cut before the runtime k_pitch change (half-way through the inputs), so that the
+    # copied start-up snapshot plus the recorded change still describe the controller.
+    report = rerun_bag(late_copy(controller_bag, tmp_path / 'late', 0.3))
+    assert report.passed, report.summary()
+    assert report.resynced + report.outside_inputs >= 1 and report.compared >= 3
+
+
 def test_rerun_needs_tick_inputs(tmp_path: Path) -> None:
     from bagdata import serialized
 

@@ -12,10 +12,14 @@ Parameters come from the table defaults, then the controller's parameter snapsho
 ``myrmex_bag record`` stores (asked through the parameter services when the node appeared),
 then every ``/parameter_events`` entry of the controller, in order of the controller's send
 times (so runtime gain changes are replayed between the ticks they fell between), then
-``overrides``. If the bag starts after the controller did, the state is seeded from the last
-recorded command before the first recorded tick; a tick naming an input the bag lacks (the
-recorder lost it or had stopped) is not compared, and the next tick is seeded from that
-tick's recorded command.
+``overrides``.
+
+The core state (the last command and the legs in swing) is seeded from a recorded command:
+the last one before the first tick record, or else the first tick's own (that tick is then
+not compared), so a bag that starts after the controller did re-runs too. A tick naming an
+input the bag lacks is not compared and re-seeds the state from its recorded command; it
+fails the check unless the input predates or postdates its topic's recording (the recorder
+had not subscribed yet, or had stopped) or ``max_unverified`` allows it.
 """
 
 from __future__ import annotations
@@ -71,10 +75,12 @@ class RerunReport:
         missing_inputs: ``(tick_ns, key)`` of inputs named by a tick but absent from the bag,
             for ticks whose command the bag holds (those could not be checked).
         commands_not_recorded: ticks that produced a command the bag does not hold.
+        resynced: ticks not checked because the state before them was unknown (the first
+            tick with a recorded command, or one after a tick that could not be re-run); the
+            state is seeded from their recorded command.
         outside_inputs: ticks at the start or end of the bag that used an input stamped before
             the first or after the last recorded message of its topic (the recorder had not
             yet subscribed, or had stopped); not checked, not a failure.
-        seeded: the state was seeded from a recorded command (bag started mid-run).
         snapshot: the controller's parameter snapshot was found in the bag.
         parameter_events: parameter changes of the controller replayed from the bag.
         tolerance: the comparison tolerance.
@@ -87,7 +93,7 @@ class RerunReport:
     missing_inputs: list[tuple[int, str]] = field(default_factory=list)
     commands_not_recorded: int = 0
     outside_inputs: int = 0
-    seeded: bool = False
+    resynced: int = 0
     snapshot: bool = False
     parameter_events: int = 0
     tolerance: float = 1e-9
@@ -113,9 +119,11 @@ class RerunReport:
             f'ticks in bag: {self.ticks}, commands compared: {self.compared}, '
             f'max |error|: {self.max_error:.3g} (tolerance {self.tolerance:g})',
             f'parameters: {"snapshot from the bag" if self.snapshot else "table defaults"}, '
-            f'{self.parameter_events} changes replayed; '
-            f'state {"seeded from the recorded command" if self.seeded else "from start"}',
+            f'{self.parameter_events} changes replayed',
         ]
+        if self.resynced:
+            lines.append(f'ticks that seed the state from their recorded command: '
+                         f'{self.resynced} (not checked)')
         if self.outside_inputs:
             lines.append(f'ticks using inputs from before or after their recording: '
                          f'{self.outside_inputs} (not checked)')
@@ -252,14 +260,18 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
         merged.update(overrides or {})
         return config_from_params(merged)
 
+    # Whether the bag holds the controller's first tick cannot be told from the bag, so the
+    # state is unknown until a recorded command seeds it: the first tick with a recorded
+    # command (or one recorded before the first tick record) seeds it and is not compared;
+    # a tick that cannot be re-run makes it unknown again.
     state = PostureState()
+    state_known = False
     if ticks:
         first_tick = int(ticks[0][2].message)
         earlier = [s for s in commands if s < first_tick]
         if earlier:
-            last = commands[max(earlier)]
-            state = PostureState(q_cmd=np.array(last.position, dtype=float).reshape(6, 3))
-            report.seeded = True
+            state = _seed(commands[max(earlier)], None)
+            state_known = True
     core = None
     core_config = None
     for log_time, publish_time, record in ticks:
@@ -283,14 +295,18 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
                 outside = outside and (span is None or not span[0] <= int(value) <= span[1])
             used[key] = sample
         recorded = commands.get(tick_ns)
-        if missing:
-            if recorded is not None:
-                if outside:  # before the recording of that input began, or after it ended
-                    report.outside_inputs += 1
-                else:
-                    report.missing_inputs.extend((tick_ns, key) for key in missing)
-                state = PostureState(q_cmd=np.array(recorded.position, dtype=float).reshape(6, 3),
-                                     swing_mask=state.swing_mask)
+        if missing or not state_known:
+            if recorded is None:
+                state_known = False
+                continue
+            if not missing:
+                report.resynced += 1
+            elif outside:  # before the recording of that input began, or after it ended
+                report.outside_inputs += 1
+            else:
+                report.missing_inputs.extend((tick_ns, key) for key in missing)
+            state = _seed(recorded, used['swing_targets'])
+            state_known = True
             continue
         cmd, state = core.tick(tick_ns * 1e-9, state, PostureInputs(**used))
         if recorded is None:
@@ -313,6 +329,17 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
 
 
 _JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
+
+
+def _seed(command: Any, swing: Any) -> PostureState:
+    """The core state after a tick that published ``command`` with ``swing`` targets in use."""
+    mask = np.zeros(6, dtype=bool)
+    if swing is not None:
+        for name in swing.targets:
+            if name in _JOINT_INDEX:
+                mask[_JOINT_INDEX[name] // 3] = True
+    return PostureState(q_cmd=np.array(command.position, dtype=float).reshape(6, 3),
+                        swing_mask=mask)
 
 
 def _convert(key: str, msg: Any, js_positions: Any) -> Any:
