@@ -155,6 +155,23 @@ def test_orientation_from_accel_mag_inverts_the_measurement_model(roll, pitch, y
     assert math.degrees(tilt_between(tilt_only, q)) < 1e-6
 
 
+def test_declination_makes_world_y_true_north():
+    """With the field 21.5 deg west of north (the sim's Sao Paulo field), the heading is true."""
+    decl = math.atan2(-6.5, 16.5)
+    field = np.array([22e-6 * math.sin(decl), 22e-6 * math.cos(decl), -40e-6])
+    q_true = quat_from_euler(0.1, -0.2, 0.7)
+    R = quat_to_matrix(q_true)
+    init = orientation_from_accel_mag(R.T @ [0.0, 0.0, G], R.T @ field, declination=decl)
+    assert math.degrees(angle_between(init, q_true)) < 1e-6
+    flt = MahonyFilter(FusionConfig(declination=decl), q0=quat_from_euler(0.1, -0.2, 0.2))
+    for _ in range(3000):
+        q = flt.update([0.0, 0.0, 0.0], R.T @ [0.0, 0.0, G], R.T @ field, 0.01)
+    assert math.degrees(angle_between(q, q_true)) < 0.1
+    uncorrected = orientation_from_accel_mag(R.T @ [0.0, 0.0, G], R.T @ field)
+    assert math.degrees(angle_between(uncorrected, q_true)) == pytest.approx(
+        abs(math.degrees(decl)), abs=0.01)
+
+
 def test_rocking_body_rms_tilt_error_below_one_degree():
     s = make_stream(rocking, 40.0, bias=BIAS, seed=3)
     flt = MahonyFilter()

@@ -20,13 +20,14 @@ import numpy as np
 import pytest
 
 from myrmex_control.bringup.graph import NodeLaunch, build_graph
-from myrmex_control.quaternion import quat_to_euler, tilt_between
+from myrmex_control.quaternion import angle_between, quat_to_euler, tilt_between
 
 pytestmark = pytest.mark.integration
 LOG = logging.getLogger(__name__)
 
+DECLINATION = math.atan2(-6.5, 16.5)  # the sim's default field (east, north, up)
 FUSION = NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',),
-                    {'use_sim_time': True})
+                    {'use_sim_time': True, 'declination': DECLINATION})
 
 
 def _stamp(header) -> float:
@@ -86,11 +87,12 @@ def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
         q_true = truth.get(round(t * 1000))
         if q_true is not None and t > 1.0:
             rows.append((t, math.degrees(tilt_between(q, q_true)),
-                         *np.degrees(quat_to_euler(q_true)[:2])))
+                         *np.degrees(quat_to_euler(q_true)[:2]),
+                         math.degrees(angle_between(q, q_true))))
     data = np.array(rows)
     assert len(data) > 1500, len(data)
     gaps = int(np.sum(np.diff(data[:, 0]) > 0.015))
-    t, err, roll, pitch = data.T
+    t, err, roll, pitch, full = data.T
     rate = np.abs(np.gradient(np.hypot(roll, pitch), t))
     static = rate < 0.05  # deg/s: holds at 0, +-20 deg pitch and +-10 deg roll
     moving = rate > 2.0
@@ -99,7 +101,11 @@ def test_tilt_error_on_the_tilting_platform(launch_nodes, rclpy_context):
     moving_rms = float(np.sqrt(np.mean(err[moving] ** 2)))
     summary = (f'static tilt error max {static_max:.3f} deg (n={static.sum()}), '
                f'moving RMS {moving_rms:.3f} deg (n={moving.sum()}), max {err.max():.3f} deg, '
-               f'{gaps} gaps in imu/data')
+               f'{gaps} gaps in imu/data; full attitude error (with heading) median '
+               f'{np.median(full):.2f} deg, max {full.max():.2f} deg')
     LOG.info(summary)
     assert static_max <= 0.5, summary
     assert moving_rms <= 1.0, summary
+    # the heading carries the sim's hard-iron offsets (10 mG sigma against a 177 mG horizontal
+    # field); a frame or declination mistake would show tens of degrees
+    assert np.median(full) < 8.0, summary

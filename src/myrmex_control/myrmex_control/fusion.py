@@ -80,6 +80,8 @@ class FusionConfig:
             world frame, before it is compared with gravity, s (0: none).
         bias_limit: bound on each component of the bias estimate, rad/s.
         max_dt: longest step integrated, s; a longer gap re-initialises the attitude.
+        declination: magnetic declination, rad (east positive), so that world y is true
+            north as REP-103 ENU wants.
         gravity: magnitude of gravity, m/s^2.
     """
 
@@ -92,6 +94,7 @@ class FusionConfig:
     accel_tau: float = 0.05
     bias_limit: float = 0.2
     max_dt: float = 0.1
+    declination: float = 0.0
     gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
@@ -101,6 +104,7 @@ class FusionConfig:
             'accel_gate_low': self.accel_gate_low >= 0.0,
             'accel_gate_high': self.accel_gate_high > self.accel_gate_low,
             'bias_limit': self.bias_limit > 0.0, 'max_dt': self.max_dt > 0.0,
+            'declination': abs(self.declination) <= math.pi,
             'gravity': self.gravity > 0.0,
         }
         for name, ok in checks.items():
@@ -144,14 +148,17 @@ def _usable(v: FloatArray | None) -> bool:
     return v is not None and bool(np.all(np.isfinite(v))) and float(np.linalg.norm(v)) > 1e-12
 
 
-def orientation_from_accel_mag(accel: ArrayLike, mag: ArrayLike | None = None) -> FloatArray:
+def orientation_from_accel_mag(accel: ArrayLike, mag: ArrayLike | None = None,
+                               declination: float = 0.0) -> FloatArray:
     """Stateless attitude ``q_world_body`` ``(x, y, z, w)`` from one accel (+ mag) sample.
 
     Args:
         accel: ``(3,)`` specific force in the body frame, m/s^2 (only its direction is used).
         mag: ``(3,)`` magnetic field in the body frame, or ``None``; with it, world x points
-            east (the horizontal field points north, +y); without it, the heading is zero
-            (the body x axis projects on world x).
+            east and y true north (the horizontal field points ``declination`` east of
+            north); without it, the heading is zero (the body x axis projects on world x).
+        declination: magnetic declination, rad, positive when magnetic north is east of
+            true north.
 
     Raises:
         FusionInputError: the accelerometer sample is non-finite or zero.
@@ -168,8 +175,10 @@ def orientation_from_accel_mag(accel: ArrayLike, mag: ArrayLike | None = None) -
         if np.linalg.norm(east) > 1e-6 * np.linalg.norm(m):
             east /= np.linalg.norm(east)
             north = np.cross(up, east)
-            # Rows of R_world_body are the world axes seen in the body frame.
-            return quat_from_matrix(np.vstack([east, north, up]))
+            # Rows of R_world_body are the (magnetic) world axes seen in the body frame;
+            # true ENU is the magnetic one turned by -declination about the vertical.
+            q_mag = quat_from_matrix(np.vstack([east, north, up]))
+            return quat_multiply(quat_from_euler(0.0, 0.0, -declination), q_mag)
     roll = math.atan2(up[1], up[2])
     pitch = math.atan2(-up[0], math.hypot(up[1], up[2]))
     return quat_from_euler(roll, pitch, 0.0)
@@ -208,6 +217,17 @@ class MahonyFilter:
                                  else _vector('bias0', bias0).copy())
         self.status = FusionStatus(initialized=self.q is not None)
         self._accel_lp: FloatArray | None = None
+
+    @property
+    def config(self) -> FusionConfig:
+        """The gains and limits (assign a new :class:`FusionConfig` to change them)."""
+        return self._config
+
+    @config.setter
+    def config(self, config: FusionConfig) -> None:
+        self._config = config
+        self._cos_decl = math.cos(config.declination)
+        self._sin_decl = math.sin(config.declination)
 
     def reset(self) -> None:
         """Forget the attitude (the next sample initialises it); keep the bias estimate."""
@@ -256,7 +276,8 @@ class MahonyFilter:
             if not accel_ok:
                 msg = 'accel: no usable sample to initialise the attitude from'
                 raise FusionInputError(msg)
-            self.q = orientation_from_accel_mag(a, m if mag_ok else None)  # type: ignore[arg-type]
+            self.q = orientation_from_accel_mag(a, m if mag_ok else None,  # type: ignore[arg-type]
+                                                cfg.declination)
             self.status = FusionStatus(initialized=True, reinitialized=True,
                                        accel_rejected=False, mag_used=mag_ok,
                                        mag_rejected=m is not None and not mag_ok)
@@ -294,7 +315,9 @@ class MahonyFilter:
                 # Heading only: the horizontal field seen in the world should point north
                 # (+y). Its error (h_xy x north) is about the vertical, sin(heading error)
                 # whatever the field's inclination, and never tilts the estimate.
-                sin_heading = h[0] / horizontal
+                # sin of the angle from the field's expected direction, north turned by the
+                # declination towards east, to the measured one: (h_xy x ref)_z.
+                sin_heading = (h[0] * self._cos_decl - h[1] * self._sin_decl) / horizontal
                 heading_error = cfg.mag_gain * sin_heading * up_est
                 # A large heading error is a transient (start, disturbed field), not bias.
                 learn_heading = abs(sin_heading) < HEADING_LEARN_LIMIT

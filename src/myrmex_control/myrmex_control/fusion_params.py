@@ -28,6 +28,9 @@ TABLE = ParamTable([
               'the bias about the vertical; small, so that a lagging or disturbed field '
               'cannot bias the tilt', (0.0, 5.0)),
     ParamSpec('use_mag', True, 'correct the heading with imu/mag (false: 6-DoF, heading drifts)'),
+    ParamSpec('declination', 0.0, 'magnetic declination (rad, east positive), so that the '
+              "world y axis is true north (ENU); the sim's default field has -0.375",
+              (-math.pi, math.pi)),
     ParamSpec('mag_gain', 1.0, 'weight of the heading (magnetometer) error relative to the '
               'tilt error', (0.0, 10.0)),
     ParamSpec('accel_tau', 0.05, 'time constant of the low-pass of the specific force in the '
@@ -67,4 +70,5 @@ def config_from_params(values: Mapping[str, Any]) -> FusionConfig:
         accel_tau=float(values['accel_tau']),
         bias_limit=float(values['bias_limit']),
         max_dt=float(values['max_dt']),
+        declination=float(values['declination']),
     )
