@@ -39,7 +39,6 @@ __all__ = ['EmulatedServo', 'ServoEmulator', 'main']
 
 DEFAULT_BAUD = {'hmi': 19200, 'dynamixel': 1_000_000}
 MODEL_XM430_W350 = 1020
-MERGE_WINDOW = 0.0005  # s
 
 
 class EmulatedServo:
@@ -214,12 +213,6 @@ class ServoEmulator:
             self.pty.open()
 
     def _emit(self, due: float, data: bytes) -> None:
-        if self._out and 0.0 <= due - self._out[-1][0] < MERGE_WINDOW:
-            # Bytes that follow within half a millisecond go out in one write at the later
-            # time: the last byte still arrives when its last bit leaves the wire, and the
-            # emulator wakes once instead of once per status packet.
-            self._out[-1] = (due, self._out[-1][1] + data)
-            return
         self._out.append((due, data))
 
     def _flush(self) -> None:
