@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -51,11 +52,22 @@ def _legs(msg):
 def test_walks_on_a_tripod_and_stops_on_six_legs_when_cmd_vel_goes_stale(rclpy_context, gait):
     node, got, command, joint_states = gait
     assert _legs(got['swing'][-1]) == []  # standing: empty swing targets
-    for _ in range(60):  # 1.2 s of commands at 50 Hz
-        command(vx=0.06)
-        joint_states()
-        rclpy_context.spin_for(0.02)
-    walking = got['swing'][-40:]
+    def walk_for(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            command(vx=0.06)
+            joint_states()
+            rclpy_context.spin_for(0.02)
+
+    def walking_started() -> bool:
+        walk_for(0.02)
+        return bool(_legs(got['swing'][-1]))
+
+    assert rclpy_context.spin_until(walking_started, timeout=10.0)
+    start = len(got['swing'])
+    walk_for(1.2)  # two cycles of 0.6 s
+    walking = got['swing'][start:]
+    assert len(walking) > 10
     assert all(_legs(m) in ([1, 3, 5], [2, 4, 6]) for m in walking)
     msg = walking[-1]
     assert len(msg.position) == len(msg.velocity) == 9
