@@ -321,8 +321,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f'myrmex_launch: {exc}\n')
         return 2
     if args.record:
-        nodes.append(NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_recorder',
-                                arguments=('record', '--all', '-o', args.record), ros=False))
+        # First, so that the bag holds the graph's start-up too.
+        nodes.insert(0, NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_recorder',
+                                   arguments=('record', '--all', '-o', args.record),
+                                   ros=False))
     if args.list:
         sys.stdout.write(graph_summary(nodes) + '\n')
         return 0
