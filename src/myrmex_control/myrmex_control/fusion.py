@@ -144,8 +144,14 @@ def _vector(name: str, value: ArrayLike) -> FloatArray:
     return v
 
 
+def _norm(v: FloatArray) -> float:
+    # math on three floats: np.linalg.norm costs ten times more for a (3,) vector
+    return math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
+
+
 def _usable(v: FloatArray | None) -> bool:
-    return v is not None and bool(np.all(np.isfinite(v))) and float(np.linalg.norm(v)) > 1e-12
+    return v is not None and math.isfinite(float(v[0]) + float(v[1]) + float(v[2])) and (
+        _norm(v) > 1e-12)
 
 
 def orientation_from_accel_mag(accel: ArrayLike, mag: ArrayLike | None = None,
@@ -300,15 +306,18 @@ class MahonyFilter:
             else:
                 self._accel_lp = self._accel_lp + (dt / (cfg.accel_tau + dt)) * (
                     f_world - self._accel_lp)
-            norm_a = float(np.linalg.norm(self._accel_lp))
+            norm_a = _norm(self._accel_lp)
             if norm_a > 1e-9:
                 weight = self.accel_weight(norm_a)
-                error += weight * (R.T @ np.cross(self._accel_lp / norm_a, [0.0, 0.0, 1.0]))
+                # f_n x e_z = (f_y, -f_x, 0) / |f|, back into the body frame
+                f = self._accel_lp
+                e_world = np.array([float(f[1]), -float(f[0]), 0.0]) / norm_a
+                error += weight * (R.T @ e_world)
         mag_used = False
         mag_rejected = m is not None and not mag_ok
         if mag_ok:
             assert m is not None
-            m_n = m / np.linalg.norm(m)
+            m_n = m / _norm(m)
             h = R @ m_n
             horizontal = math.hypot(h[0], h[1])
             if horizontal > 1e-3:
@@ -333,7 +342,7 @@ class MahonyFilter:
             self.bias = np.clip(self.bias - db * dt, -cfg.bias_limit, cfg.bias_limit)
         omega = w - self.bias + cfg.kp * (error + heading_error)
         q = quat_multiply(self.q, quat_from_rotvec(omega * dt))
-        self.q = q / np.linalg.norm(q)
+        self.q = q / math.sqrt(float(np.dot(q, q)))
         self.status = FusionStatus(initialized=True, reinitialized=False, accel_weight=weight,
                                    accel_rejected=not accel_ok, mag_used=mag_used,
                                    mag_rejected=mag_rejected)
