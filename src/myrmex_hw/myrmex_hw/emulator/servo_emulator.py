@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 from collections import deque
 from collections.abc import Sequence
+import ctypes
 import os
 import random
 import select
@@ -39,6 +40,18 @@ __all__ = ['EmulatedServo', 'ServoEmulator', 'main']
 
 DEFAULT_BAUD = {'hmi': 19200, 'dynamixel': 1_000_000}
 MODEL_XM430_W350 = 1020
+
+
+def _fine_timer_slack() -> None:
+    """Ask Linux for 1 us timer slack on this thread (default 50 us), so replies leave on time.
+
+    This changes only how precisely the thread's sleeps end, not its priority.
+    """
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK, in ns
+    except (OSError, AttributeError):
+        return  # not Linux: default slack
 
 
 class EmulatedServo:
@@ -179,6 +192,7 @@ class ServoEmulator:
     # -- main loop --------------------------------------------------------------------------
     def run(self) -> None:
         """Serve until :meth:`stop`."""
+        _fine_timer_slack()
         while not self._stop.is_set():
             now = time.monotonic()
             if now >= self._vanish_at:
