@@ -42,10 +42,13 @@ def fake_launch(monkeypatch: pytest.MonkeyPatch) -> None:
     launch = types.ModuleType('launch')
     launch.LaunchDescription = _Recorded  # type: ignore[attr-defined]
     actions = types.ModuleType('launch.actions')
-    for name in ('DeclareLaunchArgument', 'OpaqueFunction', 'ExecuteProcess'):
+    for name in ('DeclareLaunchArgument', 'OpaqueFunction', 'ExecuteProcess',
+                 'SetEnvironmentVariable'):
         setattr(actions, name, type(name, (_Recorded,), {}))
     substitutions = types.ModuleType('launch.substitutions')
     substitutions.LaunchConfiguration = FakeLaunchConfiguration  # type: ignore[attr-defined]
+    substitutions.EnvironmentVariable = type(  # type: ignore[attr-defined]
+        'EnvironmentVariable', (_Recorded,), {})
     launch_ros = types.ModuleType('launch_ros')
     ros_actions = types.ModuleType('launch_ros.actions')
     ros_actions.Node = type('Node', (_Recorded,), {})  # type: ignore[attr-defined]
@@ -110,3 +113,18 @@ def test_partial_launch_files_start_the_hardware_side_only(filename: str, hardwa
     actions = _resolve(_describe(filename))
     graph = build_graph(hardware, control=False)
     assert [a.kwargs['name'] for a in actions] == [n.name for n in graph]
+
+
+@pytest.mark.usefixtures('fake_launch')
+@pytest.mark.parametrize('filename', ['myrmex.launch.py', 'sim.launch.py', 'hardware.launch.py'])
+def test_launch_files_keep_discovery_local_unless_the_user_chose(filename: str) -> None:
+    description = _describe(filename)
+    settings = {a.args[0]: a.args[1] for a in description.args[0]
+                if type(a).__name__ == 'SetEnvironmentVariable'}
+    assert set(settings) == {'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID'}
+    discovery = settings['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    assert discovery.args == ('ROS_AUTOMATIC_DISCOVERY_RANGE',)
+    assert discovery.kwargs == {'default_value': 'LOCALHOST'}
+    assert settings['ROS_DOMAIN_ID'].kwargs == {'default_value': '42'}
+    names = [type(a).__name__ for a in description.args[0]]
+    assert names.index('SetEnvironmentVariable') < names.index('OpaqueFunction')

@@ -191,7 +191,12 @@ class ParamTable:
                         from_value=float(low), to_value=float(high), step=float(spec.step))]
             try:
                 node.declare_parameter(spec.name, spec.default, descriptor)
-            except Exception as exc:  # rclpy raises several unrelated types for bad overrides
+            except Exception as exc:
+                # rclpy's parameter exceptions, without naming rclpy here; anything else is a
+                # programming error and propagates unchanged.
+                if not (isinstance(exc, TypeError | ValueError)
+                        or type(exc).__module__.startswith('rclpy')):
+                    raise
                 msg = f'invalid parameters: {spec.name}: {exc}'
                 raise ParameterConfigError(msg) from None
         values = {s.name: node.get_parameter(s.name).value for s in self.specs}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from myrmex_control.bringup.env import find_executable
+from myrmex_control.bringup.env import DEFAULT_DOMAIN_ID, DISCOVERY_RANGE, find_executable
 from myrmex_control.bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
 from myrmex_control.bringup.launcher import load_parameters
 
@@ -54,8 +54,8 @@ def graph_actions(values: dict[str, str]) -> list[Any]:
 
 def generate_launch_description(**defaults: str) -> Any:
     """A ``LaunchDescription`` with the graph's arguments; ``defaults`` override theirs."""
-    from launch.actions import DeclareLaunchArgument, OpaqueFunction
-    from launch.substitutions import LaunchConfiguration
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+    from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 
     from launch import LaunchDescription  # type: ignore[attr-defined]
 
@@ -67,9 +67,15 @@ def generate_launch_description(**defaults: str) -> Any:
             kwargs['choices'] = list(HARDWARE_CHOICES)
         arguments.append(DeclareLaunchArgument(name, **kwargs))
 
+    # As myrmex_launch does: discovery on this machine and a domain, unless the user chose.
+    environment = [
+        SetEnvironmentVariable(name, EnvironmentVariable(name, default_value=default))
+        for name, default in (('ROS_AUTOMATIC_DISCOVERY_RANGE', DISCOVERY_RANGE),
+                              ('ROS_DOMAIN_ID', str(DEFAULT_DOMAIN_ID)))]
+
     def _resolve(context: Any) -> list[Any]:
         values = {name: LaunchConfiguration(name).perform(context)
                   for name, _, _ in LAUNCH_ARGUMENTS}
         return graph_actions(values)
 
-    return LaunchDescription([*arguments, OpaqueFunction(function=_resolve)])
+    return LaunchDescription([*arguments, *environment, OpaqueFunction(function=_resolve)])
