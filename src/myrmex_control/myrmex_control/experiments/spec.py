@@ -179,9 +179,9 @@ NO_CONTROL = {'posture_controller': {'attitude_control': False}}
 
 
 # The Table 2 patches start right under the robot (the paper starts on flat ground ahead of
-# them): in the current simulator the feet slip and the robot covers only a fraction of the
-# commanded distance (src/myrmex_control/README.md, Experiments), so it would never reach a
-# patch that starts further away.
+# them): started on flat ground 0.3 m before terrain A, the simulated robot stalls with its
+# front feet at the patch's first step (0.06 m in 21 s; src/myrmex_control/README.md,
+# Experiments), while started on the patch it walks over it.
 WALK_SIM = {'terrain_start': 0.0}
 
 
