@@ -79,6 +79,11 @@ class RclpyHarness:
         self.executor = SingleThreadedExecutor(context=self.context)
         self._nodes: list[Any] = []
 
+    @property
+    def nodes(self) -> tuple[Any, ...]:
+        """The nodes this harness created or spins (test probes, in-process nodes)."""
+        return tuple(self._nodes)
+
     def add(self, node: Any) -> Any:
         """Spin ``node`` on the harness executor and destroy it at teardown; returns it."""
         self.executor.add_node(node)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -42,11 +43,25 @@ def test_simulated_graph_runs_with_every_node_in_the_graph_and_no_dds_off_loopba
     assert sniffer.rtps == 0, f'{sniffer.rtps} RTPS packets left on {sniffer.interfaces}'
 
 
+GLOBAL_TOPICS = {'/clock', '/diagnostics', '/rosout', '/parameter_events'}
+
+
 def test_namespaced_graph_puts_every_node_and_topic_under_the_namespace(
         launch_nodes, rclpy_context) -> None:
-    launch_nodes(build_graph('sim', control=False), namespace='robot1',
-                 wait_topics=['/robot1/joint_states', '/robot1/imu/data_raw', '/clock'],
-                 timeout=60.0)
+    nodes = build_graph('sim')
+    launch_nodes(nodes, namespace='robot1', wait_topics=[
+        '/robot1/joint_states', '/robot1/imu/data_raw', '/robot1/imu/data',
+        '/robot1/joint_commands', '/robot1/robot_description', '/clock'], timeout=60.0)
+    rclpy_context.spin_for(1.0)
+    probe = rclpy_context.node('namespace_probe')
+    ours = {f'/robot1/{n.name}' for n in nodes}
+    seen = {f'{ns.rstrip("/")}/{name}' for name, ns in probe.get_node_names_and_namespaces()}
+    assert ours <= seen
+    harness = {n.get_fully_qualified_name() for n in rclpy_context.nodes}
+    assert not {n for n in seen - ours - harness if not n.startswith('/robot1/')}
+    outside = {t for t, _ in probe.get_topic_names_and_types()
+               if not t.startswith('/robot1/') and t not in GLOBAL_TOPICS}
+    assert not outside, f'topics outside the namespace: {sorted(outside)}'
 
 
 def test_a_node_that_dies_is_named_with_its_exit(launch_nodes) -> None:
@@ -60,9 +75,30 @@ def test_a_node_that_dies_is_named_with_its_exit(launch_nodes) -> None:
 
 
 def _launch(*args: str, domain: int, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([str(find_executable('myrmex_control', 'myrmex_launch')), *args],
-                          env=node_env(domain), capture_output=True, text=True,
-                          timeout=timeout, check=False)
+    """Run myrmex_launch; on a timeout, kill it and every node it started."""
+    command = [str(find_executable('myrmex_control', 'myrmex_launch')), *args]
+    process = subprocess.Popen(command, env=node_env(domain), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        for pid in [process.pid, *_children(process.pid)]:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
+        stdout, stderr = process.communicate()
+        pytest.fail(f'myrmex_launch did not stop in {timeout} s\n{stdout}\n{stderr}')
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (the launcher puts each node in its own group)."""
+    children = []
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            with contextlib.suppress(OSError), open(f'/proc/{entry}/stat') as stat:
+                if int(stat.read().rsplit(')', 1)[1].split()[1]) == pid:
+                    children.append(int(entry))
+    return children
 
 
 def test_launcher_command_runs_for_a_duration_and_stops_cleanly(ros_domain: int) -> None:
