@@ -322,8 +322,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if args.record:
         # First, so that the bag holds the graph's start-up too.
+        namespace = args.namespace.strip('/')
+        ros_args = ('--ros-args', '-r', f'__ns:=/{namespace}') if namespace else ()
         nodes.insert(0, NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_recorder',
-                                   arguments=('record', '--all', '-o', args.record),
+                                   arguments=('record', '--all', '-o', args.record, *ros_args),
                                    ros=False))
     if args.list:
         sys.stdout.write(graph_summary(nodes) + '\n')
