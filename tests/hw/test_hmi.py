@@ -20,6 +20,7 @@ def test_command_frames():
     assert hmi.go_stop(False)[:4] == bytes((0x80, 0xEB, 0, 0))
     assert hmi.go_stop(True)[:4] == bytes((0x80, 0xEB, 0, 1))
     assert hmi.release(5)[:4] == bytes((0x80, 0xEF, 5, 0))
+    assert hmi.read_position_any() == bytes((0x80, 0xE5, 0, 0, 0x9B, 0, 0))
 
 
 @given(st.integers(0, 0x7F), st.integers(0, 0xFFFF), st.integers(0, 0xFFFF))

@@ -51,6 +51,7 @@ __all__ = [
     'decode_frame',
     'encode',
     'go_stop',
+    'read_position_any',
     'read_version',
     'release',
     'reply_of',
@@ -140,6 +141,11 @@ def set_position(servo_id: int, position: int) -> bytes:
 def set_speed_read_position(servo_id: int, speed: int) -> bytes:
     """Frame 0xE9: set the speed of ``servo_id`` (0..255, 100 = full) and read its position."""
     return encode(CMD_SET_SPEED_READ, _servo_id(servo_id), _byte('speed', speed))
+
+
+def read_position_any() -> bytes:
+    """Frame 0xE5: read the position of whichever servo is on the bus (one servo only)."""
+    return encode(CMD_READ_POSITION_ANY, 0, 0)
 
 
 def read_version() -> bytes:
