@@ -71,3 +71,11 @@ def test_child_environment_keeps_discovery_local_unless_the_user_chose() -> None
     assert chosen['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
     assert chosen['ROS_DOMAIN_ID'] == '5'
     assert node_env(None, base={})['ROS_DOMAIN_ID'] == '42'
+
+
+def test_controller_tolerates_the_servo_bus_rate_on_hardware() -> None:
+    for hardware in ('emulated', 'real'):
+        nodes = {n.name: n for n in build_graph(hardware)}
+        assert nodes['posture_controller'].parameters['joint_states_timeout'] == 0.25
+    assert 'joint_states_timeout' not in {n.name: n for n in build_graph('sim')}[
+        'posture_controller'].parameters

@@ -108,6 +108,11 @@ def _hardware_nodes(hardware: str, namespace: str,
     raise ValueError(msg)
 
 
+# The servo bus publishes joint_states at its cycle rate: every ~72 ms on the paper's HMI
+# bus, so the controller's default 0.1 s staleness limit would trip on ordinary jitter.
+BUS_JOINT_STATES_TIMEOUT = 0.25
+
+
 def build_graph(
     hardware: str = 'sim',
     namespace: str = '',
@@ -148,6 +153,8 @@ def build_graph(
         parameters = dict(node.parameters)
         if node.ros:
             parameters['use_sim_time'] = sim_time
+        if node.name == 'posture_controller' and hardware in ('emulated', 'real'):
+            parameters['joint_states_timeout'] = BUS_JOINT_STATES_TIMEOUT
         parameters.update(overrides.get(node.name, {}))
         result.append(NodeLaunch(node.package, node.executable, node.name, node.config,
                                  parameters, node.remappings, node.arguments, node.ros,
