@@ -19,6 +19,9 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>myrmex_kinematics</exec_depend>
+  <!-- The graph, launch files and experiments start the sim and hardware executables. -->
+  <exec_depend>myrmex_sim</exec_depend>
+  <exec_depend>myrmex_hw</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 import math
 
+import ahrs.filters
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -290,10 +291,9 @@ def _to_wxyz(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def test_matches_ahrs_mahony_imu_on_the_same_stream():
-    ahrs_filters = pytest.importorskip('ahrs.filters')
     s = make_stream(rocking, 20.0, bias=BIAS, seed=6)
     q0 = s.q[0]
-    ref = ahrs_filters.Mahony(gyr=s.gyro, acc=s.accel, frequency=100.0, k_P=1.0, k_I=0.3,
+    ref = ahrs.filters.Mahony(gyr=s.gyro, acc=s.accel, frequency=100.0, k_P=1.0, k_I=0.3,
                               q0=_to_wxyz(q0))
     theirs = _to_xyzw(ref.Q)
     # ahrs starts at q0 and updates from sample 1 on; ours updated from sample 0 as well
@@ -306,10 +306,9 @@ def test_matches_ahrs_mahony_imu_on_the_same_stream():
 
 def test_tilt_agrees_with_ahrs_madgwick_marg_and_beats_it_on_bias():
     """Madgwick has no bias state: with a biased gyro its tilt error is larger than ours."""
-    ahrs_filters = pytest.importorskip('ahrs.filters')
     s = make_stream(rocking, 30.0, bias=BIAS, seed=7)
     ours = run_filter(MahonyFilter(q0=s.q[0]), s)
-    ref = ahrs_filters.Madgwick(gyr=s.gyro, acc=s.accel, mag=s.mag * 1e6, frequency=100.0,
+    ref = ahrs.filters.Madgwick(gyr=s.gyro, acc=s.accel, mag=s.mag * 1e6, frequency=100.0,
                                 gain=0.1, q0=_to_wxyz(s.q[0]))
     theirs = _to_xyzw(ref.Q)
     last = s.t >= 15.0

@@ -16,7 +16,7 @@ import time
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import try_shutdown
@@ -27,6 +27,7 @@ from myrmex_control.bag.playback import PlaybackClock, parse_remaps, parse_topic
 from myrmex_control.bag.reader import BagReader
 from myrmex_control.bag.typesupport import message_class
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'BagPlayer', 'main']
 
@@ -182,7 +183,7 @@ def main(args: list[str] | None = None) -> int:
         try_shutdown()
         return 1
     try:
-        rclpy.spin(node)
+        spin(node, SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -26,7 +26,7 @@ from typing import Any
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -41,6 +41,7 @@ from myrmex_control.bag.qos import QosDict, make_profile
 from myrmex_control.bag.typesupport import message_class, type_hash
 from myrmex_control.bag.writer import BagWriter, StorageOptions
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'BagRecorder', 'main', 'qos_to_dict']
 
@@ -274,7 +275,7 @@ def main(args: list[str] | None = None) -> int:
         try_shutdown()
         return 1
     try:
-        rclpy.spin(node)
+        spin(node, SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -14,13 +14,14 @@ from typing import Any
 import xml.etree.ElementTree as ET
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_kinematics.spinning import spin
 
 __all__ = ['DESCRIPTION_QOS', 'PARAMS', 'DescriptionPublisher', 'load_urdf', 'main']
 
@@ -89,7 +90,7 @@ def main(args: list[str] | None = None) -> int:
         try_shutdown()
         return 1
     try:
-        rclpy.spin(node)
+        spin(node, SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

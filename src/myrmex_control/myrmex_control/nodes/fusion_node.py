@@ -23,7 +23,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, MagneticField
@@ -32,9 +32,9 @@ from std_msgs.msg import Header
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter
 from myrmex_control.fusion_params import TABLE, config_from_params
-from myrmex_control.nodes.resilient_spin import spin
 from myrmex_control.quaternion import quat_to_euler
 from myrmex_kinematics.params import ParameterConfigError
+from myrmex_kinematics.spinning import spin
 
 NOMINAL_DT = 0.01  # s, the IMU board's 100 Hz; used only for the very first sample
 SENSOR_DEPTH = 200  # samples kept for the callback: 2 s at 100 Hz
@@ -166,7 +166,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = ImuFusionNode()
-        spin(node)
+        spin(node, SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterConfigError as exc:

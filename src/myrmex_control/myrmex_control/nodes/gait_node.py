@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -31,8 +31,8 @@ from std_msgs.msg import Header
 from myrmex_control.errors import GaitError
 from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
-from myrmex_control.nodes.resilient_spin import spin
 from myrmex_kinematics.params import ParameterConfigError
+from myrmex_kinematics.spinning import spin
 
 _JOINT_INDEX = {f'leg{i + 1}_{j}': (i, k) for i in range(6)
                 for k, j in enumerate(('thigh', 'femur', 'tibia'))}
@@ -141,7 +141,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = GaitPlannerNode()
-        spin(node)
+        spin(node, SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterConfigError, GaitError) as exc:

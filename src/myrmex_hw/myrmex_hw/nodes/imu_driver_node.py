@@ -13,7 +13,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 
@@ -22,6 +22,7 @@ from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
 from myrmex_hw.imu_protocol import FrameReader, ImuSample
 from myrmex_hw.transport import SerialTransport
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'ImuDriverNode', 'main']
 
@@ -184,7 +185,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = ImuDriverNode()
-        rclpy.spin(node)
+        spin(node, SingleThreadedExecutor())
     except (ParameterConfigError, HwError) as exc:
         rclpy.logging.get_logger('imu_driver').fatal(f'cannot start: {exc}')
         code = 1

@@ -15,7 +15,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -27,6 +27,7 @@ from myrmex_hw.calibration import ServoCalibration, load_calibration
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.transport import SerialTransport
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'ServoBridgeNode', 'main']
 
@@ -384,7 +385,7 @@ def main(args: list[str] | None = None) -> int:
             if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
                 node.get_logger().fatal('autostart: activate failed (see above); exiting')
                 return 1
-        rclpy.spin(node)
+        spin(node, SingleThreadedExecutor())
     except ParameterConfigError as exc:
         rclpy.logging.get_logger('servo_bridge').fatal(str(exc))
         code = 1

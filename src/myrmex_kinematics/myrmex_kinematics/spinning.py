@@ -4,8 +4,11 @@ Under heavy CPU load the Jazzy rclpy wheels sometimes raise ``RuntimeError: Unab
 call argument '0' to Python object`` from ``Subscription.take_message`` (the message taken
 from DDS could not be turned into a Python object; compare ros2/rclpy#848 and
 ros/joint_state_publisher#117). ``rclpy.spin`` lets it end the process, and the launcher then
-stops the whole graph. This loop drops that one message, logs it (throttled, with a count)
+stops the whole graph. :func:`spin` drops that one message, logs it (throttled, with a count)
 and goes on; every other exception still ends the spin.
+
+Every Myrmex node's ``main`` spins with it. The node and executor are passed in, so this module
+imports no ROS package and every package can use it.
 """
 
 from __future__ import annotations
@@ -17,21 +20,16 @@ __all__ = ['TAKE_FAILURE', 'spin']
 TAKE_FAILURE = 'Unable to convert call argument'
 
 
-def spin(node: Any, executor: Any = None) -> int:
-    """Spin ``node`` until its context shuts down; returns the number of dropped messages.
+def spin(node: Any, executor: Any) -> int:
+    """Spin ``node`` on ``executor`` until its context shuts down; return the messages dropped.
 
     Args:
-        node: an ``rclpy.node.Node``.
-        executor: the executor to use (default: a new ``SingleThreadedExecutor`` on the
-            node's context).
+        node: an ``rclpy.node.Node`` (or lifecycle node).
+        executor: an rclpy executor on the node's context, e.g. ``SingleThreadedExecutor()``.
 
     Raises:
         Whatever the callbacks or the executor raise, except the take failure above.
     """
-    if executor is None:
-        from rclpy.executors import SingleThreadedExecutor
-
-        executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     dropped = 0
     try:
