@@ -174,3 +174,44 @@ def test_worker_survives_a_codec_error():
         worker.stop()
     assert [i.kind for i in items if isinstance(i, WorkerEvent)] == ['error']
     assert worker.failures == 1 and sum(isinstance(i, JointSample) for i in items) == 5
+
+
+def test_worker_queue_drops_oldest_samples_never_events_with_a_scripted_bus() -> None:
+    # The scripted bus cannot be starved of a consumer on demand otherwise; it stands in
+    # for a node that stopped draining.
+    from myrmex_hw.bus import CycleResult
+
+    worker = BusWorker.__new__(BusWorker)
+    worker.out = __import__('queue').Queue(maxsize=3)
+    worker.dropped = 0
+    worker.notify = lambda: None
+    result = CycleResult()
+
+    def sample(k: float) -> JointSample:
+        return JointSample(('leg1_thigh',), (k,), (0.0,), result, k)
+
+    worker._put(WorkerEvent('lost', 'unplugged'))
+    for k in range(4):
+        worker._put(sample(float(k)))
+    items = [worker.out.get_nowait() for _ in range(worker.out.qsize())]
+    assert worker.dropped == 2
+    assert [i.kind for i in items if isinstance(i, WorkerEvent)] == ['lost']
+    assert [i.positions[0] for i in items if isinstance(i, JointSample)] == [2.0, 3.0]
+
+
+def test_a_crashing_bus_thread_is_reported_not_silent_with_a_scripted_bus() -> None:
+    # A real bus raises only its own errors; this one stands in for a bug below the codecs.
+    class BrokenBus(FlakyBus):
+        def cycle(self, targets):
+            raise ZeroDivisionError('a bug')
+
+    cal = load_calibration(None, 'mock')
+    bus = BrokenBus(cal.ids, 2048)
+    bus.open()
+    worker = BusWorker(bus, cal, lambda: None, period=0.01)
+    worker.start()
+    event = worker.out.get(timeout=5.0)
+    worker._thread.join(5.0)
+    assert isinstance(event, WorkerEvent) and event.kind == 'crashed'
+    assert event.detail == 'ZeroDivisionError: a bug'
+    assert not worker.alive and worker.crash == 'ZeroDivisionError: a bug'

@@ -9,6 +9,7 @@ executor never waits on the serial line.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import contextlib
 from dataclasses import dataclass, field
 import math
 import queue
@@ -153,17 +154,19 @@ class JointSample:
         positions: joint angles (rad).
         velocities: finite-difference rates (rad/s), NaN when unknown.
         result: the raw bus cycle.
+        read_time: ``time.monotonic()`` when the cycle's replies were read (s).
     """
 
     names: tuple[str, ...]
     positions: tuple[float, ...]
     velocities: tuple[float, ...]
     result: CycleResult
+    read_time: float = math.nan
 
 
 @dataclass(frozen=True)
 class WorkerEvent:
-    """A change of the worker's link state (``connected``, ``lost``, ``reconnected``)."""
+    """A change of the worker's state: ``lost``, ``reconnected``, ``error`` or ``crashed``."""
 
     kind: str
     detail: str = ''
@@ -201,6 +204,8 @@ class BusWorker:
         self.notify = notify or (lambda: None)
         self.max_speed = max_speed
         self.out: queue.Queue[JointSample | WorkerEvent] = queue.Queue(maxsize=1000)
+        self.dropped = 0
+        self.crash = ''
         self.cycles = 0
         self.timeouts: dict[int, int] = dict.fromkeys(calibration.ids, 0)
         self.errors: dict[int, int] = dict.fromkeys(calibration.ids, 0)
@@ -231,14 +236,44 @@ class BusWorker:
         """Ask for torque off at the start of the next cycle."""
         self._release.set()
 
+    @property
+    def alive(self) -> bool:
+        """Whether the bus thread is running."""
+        return self._thread is not None and self._thread.is_alive()
+
     def _put(self, item: JointSample | WorkerEvent) -> None:
-        try:
+        if self.out.full():
+            self._drop_oldest_sample()
+        with contextlib.suppress(queue.Full):
             self.out.put_nowait(item)
-        except queue.Full:
-            return  # the node is not draining; dropping old telemetry is the safe choice
         self.notify()
 
+    def _drop_oldest_sample(self) -> None:
+        """Make room when the node does not drain: a stale reading is worthless, but an event
+        (a lost port) must still be reported, so only the oldest sample goes (counted)."""
+        events: list[WorkerEvent] = []
+        while True:
+            try:
+                oldest = self.out.get_nowait()
+            except queue.Empty:
+                break
+            if isinstance(oldest, JointSample):
+                self.dropped += 1
+                break
+            events.append(oldest)
+        for event in events:
+            self.out.put_nowait(event)
+
     def _run(self) -> None:
+        try:
+            self._cycle_forever()
+        except Exception as exc:
+            # A bug below the codecs (they raise HwError): the thread ends, the servos hold
+            # their last target by themselves, and the node reports it as an error.
+            self.crash = f'{type(exc).__name__}: {exc}'
+            self._put(WorkerEvent('crashed', self.crash))
+
+    def _cycle_forever(self) -> None:
         next_t = time.monotonic()
         while not self._stop.is_set():
             try:
@@ -312,7 +347,7 @@ class BusWorker:
             names.append(joint.name)
             pos.append(q)
             vel.append(v)
-        return JointSample(tuple(names), tuple(pos), tuple(vel), result)
+        return JointSample(tuple(names), tuple(pos), tuple(vel), result, t)
 
 
 def limits_from_model(q_lower: NDArray[np.float64],

@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 import queue
 import threading
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -299,6 +301,9 @@ class ServoBridgeNode(LifecycleNode):
         elif event.kind == 'reconnected':
             self._lost = False
             self.get_logger().info(f'servo bus reconnected: {event.detail}')
+        elif event.kind == 'crashed':
+            self.get_logger().fatal(f'servo bus thread died, no more commands reach the bus: '
+                                    f'{event.detail}')
 
     def _publish(self, sample: JointSample) -> None:
         result = sample.result
@@ -315,7 +320,9 @@ class ServoBridgeNode(LifecycleNode):
         if not sample.names or self._pub is None:
             return
         msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        age = max(0.0, time.monotonic() - sample.read_time) if math.isfinite(
+            sample.read_time) else 0.0
+        msg.header.stamp = (self.get_clock().now() - Duration(seconds=age)).to_msg()
         msg.name = list(sample.names)
         msg.position = list(sample.positions)
         if all(math.isfinite(v) for v in sample.velocities):
@@ -344,6 +351,9 @@ class ServoBridgeNode(LifecycleNode):
             values['reconnects'] = str(worker.reconnects)
             values['cycle_failures'] = str(worker.failures)
             values['implausible_readings'] = str(worker.implausible)
+            values['samples_dropped'] = str(worker.dropped)
+            values['bus_thread'] = 'running' if worker.alive else (
+                f'dead: {worker.crash}' if worker.crash else 'stopped')
             for joint in self.calibration:
                 n = worker.timeouts.get(joint.servo_id, 0)
                 total_timeouts += n
@@ -359,7 +369,9 @@ class ServoBridgeNode(LifecycleNode):
             values['commands_rejected'] = str(self.gate.rejected)
             values['joints_clamped'] = str(self.gate.clamped)
         values['watchdog'] = 'fired' if self._watchdog_fired else 'ok'
-        if self._lost:
+        if worker is not None and worker.crash:
+            status.level, status.message = DiagnosticStatus.ERROR, 'bus thread died'
+        elif self._lost:
             status.level, status.message = DiagnosticStatus.ERROR, 'port lost, reconnecting'
         elif total_timeouts or self._watchdog_fired:
             status.level, status.message = DiagnosticStatus.WARN, 'timeouts or stale commands'
