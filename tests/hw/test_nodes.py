@@ -180,6 +180,11 @@ def test_imu_driver_end_to_end_with_faults(rclpy_context, launch_nodes, tmp_path
             pitch), math.cos(roll) * math.cos(pitch)]), abs=0.05)
         assert imu[-1].orientation_covariance[0] == -1.0
         assert imu[-1].header.frame_id == 'imu_link'
+        # Stamped from the board's clock: the 100 Hz spacing, whatever the arrival bursts.
+        stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                           for m in imu[-60:]])
+        assert np.median(np.diff(stamps)) == pytest.approx(0.010, abs=2e-4)
+        assert np.all(np.diff(stamps) > 0)
         assert mag and 20 < len(mag) / len(imu) * 100 < 80  # new mag every second frame
         assert np.linalg.norm([mag[-1].magnetic_field.y, mag[-1].magnetic_field.z]) < 1e-4
         # Corrupt frames, then the port vanishes and comes back.

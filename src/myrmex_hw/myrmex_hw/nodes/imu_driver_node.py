@@ -15,10 +15,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import Imu, MagneticField
 
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
+from myrmex_hw.imu_clock import BoardClock
 from myrmex_hw.imu_protocol import FrameReader, ImuSample
 from myrmex_hw.transport import SerialTransport
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
@@ -106,6 +108,7 @@ class ImuDriverNode(Node):
         self.reader = _Reader(self.transport, self.params['reconnect_period'],
                               self.guard.trigger)
         self.published = 0
+        self.board_clock = BoardClock()
         self.lost = not self.transport.is_open
         self.create_timer(self.params['diagnostics_period'], self._diagnostics)
         self.reader.start()
@@ -128,7 +131,9 @@ class ImuDriverNode(Node):
 
     def _publish(self, sample: ImuSample) -> None:
         reading = self.calibration.convert(sample)
-        stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
+        t = self.board_clock.stamp(sample.t_ms, now.nanoseconds * 1e-9)
+        stamp = Time(nanoseconds=round(t * 1e9), clock_type=now.clock_type).to_msg()
         cal = self.calibration
         msg = Imu()
         msg.header.stamp = stamp
@@ -158,7 +163,8 @@ class ImuDriverNode(Node):
                                   hardware_id=str(self.params['port']))
         values = {'samples_published': self.published, 'crc_errors': p.crc_errors,
                   'bytes_skipped': p.bytes_skipped, 'sequence_gaps': p.seq_gaps,
-                  'port_losses': self.reader.losses, 'reconnects': self.reader.reconnects}
+                  'port_losses': self.reader.losses, 'reconnects': self.reader.reconnects,
+                  'board_clock_resets': self.board_clock.resets}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         if self.lost:
             status.level, status.message = DiagnosticStatus.ERROR, 'port lost, reconnecting'
