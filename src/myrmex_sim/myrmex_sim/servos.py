@@ -5,7 +5,10 @@ commanded position as fast as the motor allows. The model keeps a set-point that
 towards the command at no more than the no-load speed; the motor is asked for the
 set-point's rate plus a gain times the position error, never more than the no-load
 speed, and the physics engine's joint motor (an implicit, constraint-based velocity
-loop) delivers that speed with at most the stall torque. An explicit PD torque loop was
+loop) delivers that speed with at most the stall torque. The engine evaluates that speed
+demand itself, from the joint position at the start of each step (see
+:meth:`myrmex_sim.world.RobotBody.configure_servos`), so the set-points only have to be
+sent while they move. An explicit PD torque loop was
 tried and rejected: the light tibia (46 g) and the stall torque make it chatter in
 contact at 400 Hz.
 
@@ -105,6 +108,15 @@ class ServoBank:
         self.target = self.setpoint.copy()
         self.rate = np.zeros_like(self.setpoint)
         self.speed = np.full_like(self.setpoint, spec.no_load_speed)
+        self._holding = False
+
+    @property
+    def holding(self) -> bool:
+        """Whether every set-point sits on its target with zero rate, as the last update left it.
+
+        While this holds, :meth:`update` would change nothing. A new command clears it.
+        """
+        return self._holding
 
     @property
     def size(self) -> int:
@@ -127,6 +139,7 @@ class ServoBank:
         q = np.asarray(q_target, dtype=np.float64)
         clipped = np.clip(q, self.q_lower[indices], self.q_upper[indices])
         self.target[indices] = clipped
+        self._holding = False
         limit = self.spec.no_load_speed
         if speed is None:
             self.speed[indices] = limit
@@ -148,21 +161,8 @@ class ServoBank:
         delta = np.minimum(np.maximum(self.target - self.setpoint, -step), step)
         self.setpoint += delta
         self.rate = delta / dt
+        self._holding = not delta.any()
         return self.setpoint
-
-    def velocity(self, q: NDArray[np.float64], gain: float) -> NDArray[np.float64]:
-        """Motor speed demand: set-point rate plus ``gain`` × error, within ±no-load speed.
-
-        Args:
-            q: joint positions, rad, ``(n,)``.
-            gain: position-error gain, 1/s.
-
-        Returns:
-            rad/s, ``(n,)``.
-        """
-        v = self.rate + gain * (self.setpoint - np.asarray(q, dtype=np.float64))
-        limit = self.spec.no_load_speed
-        return np.minimum(np.maximum(v, -limit), limit)
 
     def quantise(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Positions ``q`` (rad) rounded to the read-back resolution."""

@@ -226,6 +226,9 @@ class Simulator:
         world = self.world
         world.add_terrain(self.scenario.terrain)
         self.robot: RobotBody = world.load_robot(urdf)
+        spec = self.servos.spec
+        self.robot.configure_servos(spec.stall_torque, spec.no_load_speed, cfg.servo_gain,
+                                    self.dt)
         q = self.robot_info.q_stand
         lift = np.array([0.0, 0.0, 1.0])
         self.robot.reset(q, lift)
@@ -240,6 +243,7 @@ class Simulator:
             self.platform = world.add_platform(rig, tips[legs, :2] if legs else None)
         if self.scenario.blocks is not None:
             self.blocks = world.add_blocks(self.scenario.blocks, tips[:, :2])
+        self._rigs = self.platform is not None or self.blocks is not None
         self._drive_rigs(0)
         # The support under each foot (rays from below the lifted robot); stand on the
         # highest: every foot at or above its support, the highest-supported one on it.
@@ -328,21 +332,35 @@ class Simulator:
         if self.blocks is not None:
             self.blocks.drive(t, self.dt)
 
-    def step(self) -> None:
-        """Advance one physics step."""
+    def _serve_bus(self) -> None:
+        """Frames that end now: each servo takes its pending command and reports its position."""
+        assert self.bus is not None
+        frames = self.bus.advance(self.t)
+        if not frames:
+            return
         q = self.robot.joint_positions()
+        for j in frames:
+            self.servos.command(np.array([j]), self._pending[j:j + 1],
+                                self._pending_speed[j:j + 1])
+            self._readback_prev[j] = self._readback[j]
+            self._readback_t_prev[j] = self._readback_t[j]
+            self._readback[j] = q[j]
+            self._readback_t[j] = self.t
+
+    def step(self) -> None:
+        """Advance one physics step.
+
+        The motors get new set-points only while a servo moves: holding servos keep theirs,
+        and the engine applies the servo law to the current joint state at every step.
+        """
         if self.bus is not None:
-            for j in self.bus.advance(self.t):
-                self.servos.command(np.array([j]), self._pending[j:j + 1],
-                                    self._pending_speed[j:j + 1])
-                self._readback_prev[j] = self._readback[j]
-                self._readback_t_prev[j] = self._readback_t[j]
-                self._readback[j] = q[j]
-                self._readback_t[j] = self.t
-        self.servos.update(self.dt)
-        self.robot.drive(self.servos.velocity(q, self.config.servo_gain),
-                         self.servos.spec.stall_torque)
-        self._drive_rigs(self.steps)
+            self._serve_bus()
+        servos = self.servos
+        if not servos.holding:
+            servos.update(self.dt)
+            self.robot.drive(servos.setpoint, servos.rate)
+        if self._rigs:
+            self._drive_rigs(self.steps)
         self.world.step()
         self.steps += 1
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+import tempfile
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -21,17 +22,92 @@ from myrmex_sim.robot import JOINT_NAMES, N_LEGS
 from myrmex_sim.scenarios import BlockRig, PlatformRig
 from myrmex_sim.terrain import Box, Terrain
 
-__all__ = ['BaseState', 'BlockBody', 'PlatformBody', 'RobotBody', 'World', 'quat_to_matrix']
+__all__ = ['BaseState', 'BlockBody', 'FoldedLink', 'PlatformBody', 'RobotBody', 'World',
+           'fold_massless_leaves', 'quat_to_matrix']
 
 FOOT_FRICTION = 0.9
 GROUND_FRICTION = 1.0
 _RIG_FORCE = 1e5
 
 
-def _links_without_inertial(urdf: Path) -> set[str]:
-    root = ET.parse(urdf).getroot()
+def _links_without_inertial(root: ET.Element) -> set[str]:
     return {link.get('name', '') for link in root.iter('link')
             if link.find('inertial') is None}
+
+
+@dataclass(frozen=True)
+class FoldedLink:
+    """A massless leaf link that :func:`fold_massless_leaves` merged into its parent.
+
+    Attributes:
+        parent: name of the parent link.
+        position: the folded link's frame origin in the parent's frame, m.
+        orientation: parent <- folded link quaternion ``(x, y, z, w)``.
+    """
+
+    parent: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+
+
+def _origin(element: ET.Element | None) -> tuple[list[float], list[float]]:
+    """``(xyz, quaternion)`` of a URDF ``<origin>`` (identity when absent)."""
+    if element is None:
+        return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]
+    xyz = [float(v) for v in element.get('xyz', '0 0 0').split()]
+    rpy = [float(v) for v in element.get('rpy', '0 0 0').split()]
+    return xyz, list(pb.getQuaternionFromEuler(rpy))
+
+
+def fold_massless_leaves(root: ET.Element) -> dict[str, FoldedLink]:
+    """Merge the massless leaf links on fixed joints of a URDF into their parents, in place.
+
+    Their ``<collision>`` and ``<visual>`` elements move to the parent, re-expressed in its
+    frame, so the geometry and the masses are unchanged. pybullet carries every link through
+    every constraint row of its solver, so the six foot links cost about a tenth of each
+    step. (pybullet's own ``URDF_MERGE_FIXED_LINKS`` is not usable: it moves the merged
+    tibia's centre of mass onto its joint, and gives links without ``<inertial>`` 1 kg.)
+
+    Args:
+        root: the ``<robot>`` element.
+
+    Returns:
+        the folded links by name.
+    """
+    links = {link.get('name', ''): link for link in root.findall('link')}
+    joints = root.findall('joint')
+    parents = {element.get('link', '') for j in joints
+               if (element := j.find('parent')) is not None}
+    folded: dict[str, FoldedLink] = {}
+    for joint in joints:
+        parent_el, child_el = joint.find('parent'), joint.find('child')
+        if joint.get('type') != 'fixed' or parent_el is None or child_el is None:
+            continue
+        name = child_el.get('link', '')
+        child, parent = links.get(name), links.get(parent_el.get('link', ''))
+        if child is None or parent is None or child.find('inertial') is not None \
+                or name in parents:
+            continue
+        pos, orn = _origin(joint.find('origin'))
+        for element in child.findall('collision') + child.findall('visual'):
+            local = element.find('origin')
+            xyz, quat = pb.multiplyTransforms(pos, orn, *_origin(local))
+            if local is None:
+                local = ET.SubElement(element, 'origin')
+            local.set('xyz', ' '.join(repr(v) for v in xyz))
+            local.set('rpy', ' '.join(repr(v) for v in pb.getEulerFromQuaternion(quat)))
+            parent.append(element)
+        root.remove(joint)
+        root.remove(child)
+        folded[name] = FoldedLink(parent.get('name', ''), (pos[0], pos[1], pos[2]),
+                                  (orn[0], orn[1], orn[2], orn[3]))
+    return folded
+
+
+def _sphere_radius(link: ET.Element | None) -> float:
+    """Radius of the first collision sphere of a URDF link, m (0 without one)."""
+    sphere = None if link is None else link.find('collision/geometry/sphere')
+    return 0.0 if sphere is None else float(sphere.get('radius', '0'))
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -66,9 +142,11 @@ class BaseState:
 class RobotBody:
     """The robot in a :class:`World`: joint and link indices and state queries."""
 
-    def __init__(self, client: int, body: int) -> None:
+    def __init__(self, client: int, body: int, folded: dict[str, FoldedLink] | None = None,
+                 foot_radius: float = 0.0) -> None:
         self.client = client
         self.body = body
+        self.foot_radius = foot_radius
         by_joint: dict[str, int] = {}
         by_link: dict[str, int] = {}
         parent_of: dict[int, int] = {}
@@ -94,9 +172,19 @@ class RobotBody:
             self.foot_links.append(links)
         self._leg_of_link = {link: leg for leg, links in enumerate(self.foot_links)
                              for link in links}
-        self.tip_links = [by_link.get(f'leg{i}_foot', self.foot_links[i - 1][-1])
-                          for i in range(1, N_LEGS + 1)]
-        self.imu_link = by_link.get('imu_link', -1)
+        # Foot tip frames: the foot link's, or where a folded foot link sat on its parent.
+        identity = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        self.tip_links: list[int] = []
+        self._tip_offsets: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+        for i in range(1, N_LEGS + 1):
+            name = f'leg{i}_foot'
+            fold = (folded or {}).get(name)
+            if fold is not None and fold.parent in by_link:
+                self.tip_links.append(by_link[fold.parent])
+                self._tip_offsets.append((fold.position, fold.orientation))
+            else:
+                self.tip_links.append(by_link.get(name, self.foot_links[i - 1][-1]))
+                self._tip_offsets.append(identity)
         dyn = pb.getDynamicsInfo(body, -1, physicsClientId=client)
         self._inertial_pos = np.asarray(dyn[3], dtype=np.float64)
         self._inertial_orn = np.asarray(dyn[4], dtype=np.float64)
@@ -150,17 +238,44 @@ class RobotBody:
                                            physicsClientId=self.client)
         pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
 
-    def drive(self, velocity: NDArray[np.float64], torque: float) -> None:
-        """Joint motors run at ``velocity`` (rad/s, ``(18,)``) with at most ``torque`` N·m."""
+    def configure_servos(self, torque: float, max_speed: float, gain: float, dt: float) -> None:
+        """Set up the joint motors as the servo loop of :mod:`myrmex_sim.servos`.
+
+        Each step, pybullet's joint motor asks for the speed
+        ``kp·(p* − q)/dt + kd·(v* − qd) + qd`` clamped to ±``max_speed``, with ``q``, ``qd``
+        the joint state at the start of the step, and delivers it with at most ``torque``.
+        With ``kp = gain·dt`` and ``kd = 1`` that is the servo law
+        ``v* + gain·(p* − q)``, for the set-point ``p*`` (rad) and its rate ``v*`` (rad/s)
+        given to :meth:`drive`.
+
+        Args:
+            torque: stall torque, N·m.
+            max_speed: no-load speed, rad/s.
+            gain: position-error gain, 1/s.
+            dt: physics step, s.
+        """
+        n = len(self._joint_list)
+        self._forces = [torque] * n
+        self._kp = [gain * dt] * n
+        self._kd = [1.0] * n
+        # The speed clamp (pybullet's maxVelocity) is only settable joint by joint; it stays
+        # on the motor for later array commands.
+        for j in self._joint_list:
+            pb.setJointMotorControl2(self.body, j, pb.POSITION_CONTROL, force=torque,
+                                     maxVelocity=max_speed, physicsClientId=self.client)
+
+    def drive(self, setpoint: NDArray[np.float64], rate: NDArray[np.float64]) -> None:
+        """Servo set-points (rad, ``(18,)``) and their rates (rad/s, ``(18,)``) for the motors."""
         pb.setJointMotorControlArray(
-            self.body, self._joint_list, pb.VELOCITY_CONTROL,
-            targetVelocities=velocity.tolist(), forces=[torque] * len(self._joint_list),
+            self.body, self._joint_list, pb.POSITION_CONTROL,
+            targetPositions=setpoint.tolist(), targetVelocities=rate.tolist(),
+            positionGains=self._kp, velocityGains=self._kd, forces=self._forces,
             physicsClientId=self.client)
 
     def joint_positions(self) -> NDArray[np.float64]:
         """Joint positions, rad, ``(18,)``."""
         states = pb.getJointStates(self.body, self._joint_list, physicsClientId=self.client)
-        return np.array([s[0] for s in states])
+        return np.fromiter((s[0] for s in states), np.float64, len(states))
 
     def joint_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                     NDArray[np.float64]]:
@@ -197,14 +312,14 @@ class RobotBody:
         return forces
 
     def tip_positions(self) -> NDArray[np.float64]:
-        """World positions of the six foot tips (link frames), m, ``(6, 3)``."""
+        """World positions of the six foot tips (``leg<i>_foot`` frames), m, ``(6, 3)``."""
         states = pb.getLinkStates(self.body, self.tip_links, physicsClientId=self.client)
-        return np.array([s[4] for s in states])
+        return np.array([pb.multiplyTransforms(s[4], s[5], *offset)[0]
+                         for s, offset in zip(states, self._tip_offsets, strict=True)])
 
     def foot_bottoms(self) -> NDArray[np.float64]:
-        """Lowest z of each foot-tip link (its bounding box), m, ``(6,)``."""
-        return np.array([pb.getAABB(self.body, link, physicsClientId=self.client)[0][2]
-                         for link in self.tip_links])
+        """Lowest z of each foot's collision sphere (centred on the tip), m, ``(6,)``."""
+        return self.tip_positions()[:, 2] - self.foot_radius
 
 
 class PlatformBody:
@@ -355,17 +470,38 @@ class World:
         return bodies[0]
 
     def load_robot(self, urdf: Path) -> RobotBody:
-        """Load the robot URDF (inertias from the file) at 1 m height."""
-        if not Path(urdf).is_file():
+        """Load the robot URDF at 1 m height.
+
+        Inertias come from the file; massless leaf links such as the feet are folded into
+        their parents (:func:`fold_massless_leaves`); cylinders are exact (pybullet's default
+        convex hull of a cylinder is about 1 mm fatter, and slower to collide).
+        """
+        urdf = Path(urdf)
+        if not urdf.is_file():
             msg = f'robot model: URDF {urdf} does not exist'
             raise ModelError(msg)
-        body = pb.loadURDF(str(urdf), [0.0, 0.0, 1.0], flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                           physicsClientId=self.client)
+        try:
+            root = ET.parse(urdf).getroot()
+        except ET.ParseError as exc:
+            msg = f'robot model: cannot parse {urdf} ({exc})'
+            raise ModelError(msg) from None
+        foot_radius = _sphere_radius(root.find("link[@name='leg1_foot']"))
+        folded = fold_massless_leaves(root)
+        for mesh in root.iter('mesh'):
+            name = mesh.get('filename', '')
+            if name and '://' not in name and not Path(name).is_absolute():
+                mesh.set('filename', str(urdf.parent / name))
+        with tempfile.TemporaryDirectory(prefix='myrmex_sim-') as tmp:
+            path = Path(tmp) / urdf.name
+            ET.ElementTree(root).write(path, encoding='unicode')
+            body = pb.loadURDF(str(path), [0.0, 0.0, 1.0],
+                               flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_USE_IMPLICIT_CYLINDER,
+                               physicsClientId=self.client)
         if body < 0:
             msg = f'robot model: pybullet cannot load {urdf}'
             raise ModelError(msg)
-        robot = RobotBody(self.client, body)
-        robot.fix_massless_links(_links_without_inertial(Path(urdf)))
+        robot = RobotBody(self.client, body, folded, foot_radius)
+        robot.fix_massless_links(_links_without_inertial(root))
         return robot
 
     def add_platform(self, rig: PlatformRig,

@@ -10,6 +10,7 @@ count; stepping runs on a steady-clock timer, as fast as possible, paced to the 
 from __future__ import annotations
 
 from array import array
+import math
 import time
 from typing import Any
 
@@ -40,6 +41,7 @@ __all__ = ['SimNode', 'main']
 _THROTTLE = 2.0
 _BUDGET = 0.005  # s of wall time per stepping callback
 _REPEAT_CLOCK = 0.25  # s of wall time between repeats of /clock at a lockstep stop
+_OUTPUTS = ('joint_state_rate', 'imu_rate', 'ground_truth_rate', 'contacts_rate')
 
 
 def _stamp(ns: int) -> Time:
@@ -69,11 +71,16 @@ class SimNode(Node):
         sim = self._sim
         rate = config.physics_rate
         self._clock_every = rate // int(values['clock_rate'])
-        self._chunk = rate // max(*config.rates().values(), int(values['clock_rate']))
         self._gate: LockstepGate | None = None
+        # Steps between instants where something happens: every output and lockstep stop
+        # falls on a multiple, so the stepping loop only looks at those.
+        periods = [rate // r for r in config.rates().values()] + [self._clock_every]
         if values['lockstep']:
-            period_ns = round(values['lockstep_period'] * rate) * sim.step_ns
-            self._gate = LockstepGate(period_ns, float(values['lockstep_timeout']))
+            period_steps = round(values['lockstep_period'] * rate)
+            self._gate = LockstepGate(period_steps * sim.step_ns,
+                                      float(values['lockstep_timeout']))
+            periods.append(period_steps)
+        self._chunk = math.gcd(*periods)
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', reliable)
@@ -172,8 +179,9 @@ class SimNode(Node):
     def _tick(self) -> None:
         sim = self._sim
         gate = self._gate
-        # Step for up to _BUDGET of wall time (whole output periods), then let the executor
-        # deliver commands; in lockstep the stops also end the callback.
+        chunk = self._chunk
+        # Step for up to _BUDGET of wall time (whole chunks), then let the executor deliver
+        # commands; in lockstep the stops also end the callback.
         deadline = time.monotonic() + _BUDGET
         limit = None
         if self._params['real_time']:
@@ -186,13 +194,13 @@ class SimNode(Node):
                 self._blocked = True
                 self._step_timer.cancel()
                 return
-            if limit is not None and sim.steps >= limit:
+            if limit is not None and sim.steps + chunk > limit:
                 return
-            sim.step()
+            sim.advance(chunk)
             self._publish_samples()
             if sim.steps % self._clock_every == 0:
                 self._publish_clock()
-            if sim.steps % self._chunk == 0 and time.monotonic() >= deadline:
+            if time.monotonic() >= deadline:
                 return
 
     # ---------------------------------------------------------------- publish
@@ -223,8 +231,12 @@ class SimNode(Node):
 
     def _publish_samples(self, initial: bool = False) -> None:
         sim = self._sim
+        due = [initial or sim.due(name) for name in _OUTPUTS]
+        if not any(due):
+            return
+        joints_due, imu_due, truth_due, contacts_due = due
         stamp = _stamp(sim.t_ns)
-        if initial or sim.due('joint_state_rate'):
+        if joints_due:
             js = sim.joint_state()
             msg = self._msg_joints
             msg.header.stamp = stamp
@@ -232,7 +244,7 @@ class SimNode(Node):
             msg.velocity = _f64(js.velocity)
             msg.effort = _f64(js.effort)
             self._pub_joints.publish(msg)
-        if initial or sim.due('imu_rate'):
+        if imu_due:
             r = sim.imu()
             imu = self._msg_imu
             imu.header.stamp = stamp
@@ -243,7 +255,7 @@ class SimNode(Node):
             mag.header.stamp = stamp
             _set(mag.magnetic_field, r.mag)
             self._pub_mag.publish(mag)
-        if initial or sim.due('ground_truth_rate'):
+        if truth_due:
             gt = sim.ground_truth()
             odom = self._msg_truth
             odom.header.stamp = stamp
@@ -253,7 +265,7 @@ class SimNode(Node):
             _set(odom.twist.twist.linear, gt.linear)
             _set(odom.twist.twist.angular, gt.angular)
             self._pub_truth.publish(odom)
-        if initial or sim.due('contacts_rate'):
+        if contacts_due:
             contacts = self._msg_contacts
             contacts.header.stamp = stamp
             contacts.effort = _f64(sim.contacts().force)
