@@ -5,7 +5,7 @@ compression, reads them back with our reader and with mcap's, repairs a cut copy
 plays a 2 s bag with irregular 3-15 ms intervals through ``myrmex_bag play`` to a local
 subscriber and prints the inter-message interval error at rate 1.
 
-Run: ``scripts/rosenv python bench/bench_bag.py`` (DDS part in ``ROS_DOMAIN_ID``, default 35).
+Run: ``scripts/rosenv python bench/bench_bag.py`` (DDS in a domain reserved as the tests do).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from myrmex_control.bag.qos import reliable_profile  # noqa: E402
 from myrmex_control.bag.reader import BagReader  # noqa: E402
 from myrmex_control.bag.repair import repair_bag  # noqa: E402
 from myrmex_control.bag.writer import BagWriter, StorageOptions  # noqa: E402
+from myrmex_control.bringup.env import node_env, reserve_domain  # noqa: E402
 
 OUT = sys.stdout
 N = 20_000
@@ -81,14 +82,12 @@ def bench_files(root: Path) -> None:
               f'{report.recovered[path.name]} of {N} messages recovered\n')
 
 
-def bench_replay(root: Path) -> None:
+def bench_replay(root: Path, domain: int) -> None:
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
 
-    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '35'),
-               ROS_AUTOMATIC_DISCOVERY_RANGE=os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                            'LOCALHOST'))
+    env = node_env(domain)
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     rng = random.Random(1)
     bag = root / 'timing'
@@ -136,7 +135,8 @@ def bench_replay(root: Path) -> None:
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         bench_files(Path(tmp))
-        bench_replay(Path(tmp))
+        with reserve_domain() as domain:
+            bench_replay(Path(tmp), domain)
     return 0
 
 

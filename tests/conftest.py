@@ -7,12 +7,9 @@ concurrent test runs on one machine never share one) and discovery on localhost 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-import contextlib
-import fcntl
 import io
 import os
 from pathlib import Path
-import tempfile
 import threading
 import time
 from typing import Any
@@ -22,35 +19,11 @@ import pytest
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 
+from myrmex_control.bringup.env import reserve_domain
 from myrmex_control.bringup.graph import NodeLaunch
 from myrmex_control.bringup.launcher import Launcher
 
 REPO = Path(__file__).resolve().parents[1]
-DOMAIN_IDS = range(60, 101)
-
-
-@contextlib.contextmanager
-def reserve_domain() -> Iterator[int]:
-    """Hold a ROS domain ID that no other test on this machine holds."""
-    lock_dir = Path(tempfile.gettempdir()) / f'myrmex-domains-{os.getuid()}'
-    lock_dir.mkdir(exist_ok=True)
-    start = os.getpid() % len(DOMAIN_IDS)
-    for offset in range(len(DOMAIN_IDS)):
-        domain = DOMAIN_IDS[(start + offset) % len(DOMAIN_IDS)]
-        handle = (lock_dir / f'{domain}.lock').open('w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        try:
-            yield domain
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    msg = f'no free ROS domain ID in {DOMAIN_IDS}'
-    raise RuntimeError(msg)
 
 
 @pytest.fixture

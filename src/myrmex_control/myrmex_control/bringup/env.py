@@ -9,23 +9,29 @@ kept on this machine, so ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHO
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+import contextlib
+import fcntl
 import os
 from pathlib import Path
 import sys
 import sysconfig
+import tempfile
 
 __all__ = [
     'DEFAULT_DOMAIN_ID',
     'DISCOVERY_RANGE',
+    'TOOL_DOMAIN_IDS',
     'find_executable',
     'node_env',
     'package_share',
+    'reserve_domain',
     'ros_library_path',
 ]
 
 DISCOVERY_RANGE = 'LOCALHOST'
 DEFAULT_DOMAIN_ID = 42
+TOOL_DOMAIN_IDS = range(60, 101)
 
 
 def ros_library_path(prefix: str | None = None) -> list[str]:
@@ -109,3 +115,34 @@ def package_share(package: str, env: Mapping[str, str] | None = None) -> Path:
             return candidate
     msg = f"package {package!r} is not installed; build the workspace ('make build')"
     raise FileNotFoundError(msg)
+
+
+@contextlib.contextmanager
+def reserve_domain(domain_ids: range = TOOL_DOMAIN_IDS) -> Iterator[int]:
+    """Hold a ROS domain ID that no other test or benchmark on this machine holds.
+
+    A lock file per ID in the temporary directory is held for the duration of the
+    ``with`` block, so concurrent test runs and benchmarks never share a domain.
+
+    Raises:
+        RuntimeError: every ID of ``domain_ids`` is taken.
+    """
+    lock_dir = Path(tempfile.gettempdir()) / f'myrmex-domains-{os.getuid()}'
+    lock_dir.mkdir(exist_ok=True)
+    start = os.getpid() % len(domain_ids)
+    for offset in range(len(domain_ids)):
+        domain = domain_ids[(start + offset) % len(domain_ids)]
+        handle = (lock_dir / f'{domain}.lock').open('w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    msg = f'no free ROS domain ID in {domain_ids}'
+    raise RuntimeError(msg)
