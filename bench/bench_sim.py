@@ -1,7 +1,7 @@
 """Real-time factor of the simulator: the pybullet core alone, and the ``sim`` node process.
 
 The node runs as its own process (the installed ``sim`` executable), headless, free-running,
-with every sensor topic published at its default rate and subscribed to over DDS on
+with every output topic published at its default rate and subscribed to over DDS on
 localhost by this process. A second run adds lockstep with an echo controller that answers
 every 75 ms tick. Prints the numbers; asserts nothing.
 
@@ -69,9 +69,16 @@ def bench_core(seconds: float) -> None:
         wall = time.perf_counter() - t0
         cpu = time.process_time() - cpu0
         steps = sim.steps - s0
+        # The floor: pybullet's step alone (servos holding, so exactly what sim.step runs).
+        cpu1 = time.process_time()
+        for _ in range(steps):
+            sim.world.step()
+        physics = (time.process_time() - cpu1) / steps
     OUT.write(f'core (no ROS), flat, 400 Hz physics, all samples at 100 Hz: '
               f'{steps / wall:.0f} steps/s, real-time factor {steps * sim.dt / wall:.1f}x '
-              f'(per CPU second used: {steps * sim.dt / cpu:.1f}x)\n')
+              f'(per CPU second used: {steps * sim.dt / cpu:.1f}x); CPU per step '
+              f'{cpu / steps * 1e6:.0f} us, of which pybullet stepSimulation '
+              f'{physics * 1e6:.0f} us: at most {sim.dt / physics:.1f}x if nothing else cost\n')
 
 
 def bench_fidelity() -> None:
@@ -146,6 +153,7 @@ def bench_fidelity() -> None:
 
 
 def bench_node(seconds: float, lockstep: bool) -> None:
+    from nav_msgs.msg import Odometry
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -164,7 +172,9 @@ def bench_node(seconds: float, lockstep: bool) -> None:
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
         node = Node('bench_sim', context=context)
-        counts = {'joint_states': 0, 'imu/data_raw': 0, 'imu/mag': 0}
+        topics = {'joint_states': JointState, 'imu/data_raw': Imu, 'imu/mag': MagneticField,
+                  'sim/ground_truth': Odometry, 'sim/foot_contacts': JointState}
+        counts = dict.fromkeys(topics, 0)
         clock = {'ns': -1}
         q_stand = [float(v) for v in load_robot_info().q_stand]
         pub = node.create_publisher(JointState, 'joint_commands', QoSProfile(depth=10))
@@ -188,12 +198,8 @@ def bench_node(seconds: float, lockstep: bool) -> None:
                 pub.publish(cmd)
                 answered['ns'] = ns
 
-        node.create_subscription(JointState, 'joint_states', count('joint_states'),
-                                 qos_profile_sensor_data)
-        node.create_subscription(Imu, 'imu/data_raw', count('imu/data_raw'),
-                                 qos_profile_sensor_data)
-        node.create_subscription(MagneticField, 'imu/mag', count('imu/mag'),
-                                 qos_profile_sensor_data)
+        for topic, kind in topics.items():
+            node.create_subscription(kind, topic, count(topic), qos_profile_sensor_data)
         node.create_subscription(Clock, '/clock', on_clock, QoSProfile(depth=10))
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)

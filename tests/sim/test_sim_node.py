@@ -249,6 +249,13 @@ def test_bus_emulation_in_the_node(rclpy_context: Any) -> None:
     assert node._sim.bus is not None
     probe.command(q, stamp_ns=0)
     assert h.spin_until(lambda: node._sim.t_ns == 75_000_000, 10.0)
+
+    def stamp_ns(msg: Any) -> int:
+        return -1 if msg is None else msg.header.stamp.sec * 1_000_000_000 + \
+            msg.header.stamp.nanosec
+
+    # The last joint_states before the stop (70 ms) may still be on its way to the probe.
+    assert h.spin_until(lambda: stamp_ns(probe.last.get('joint_states')) == 70_000_000, 10.0)
     # The read-back of the last servo lags: its frame ends at 72.2 ms, after it began moving.
     js = probe.last['joint_states']
     assert js.position[j] < q[j] - 0.04
@@ -276,3 +283,44 @@ def test_executable_exits_non_zero_on_a_bad_parameter(ros_domain: int) -> None:
     assert done.returncode == 1
     assert 'cannot start: invalid parameters: imu_rate: 300 Hz must divide physics_rate' in (
         done.stderr + done.stdout)
+
+
+def test_serialized_messages_match_rclpy_serialization() -> None:
+    from array import array
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from myrmex_sim.nodes.cdr import SerializedMessage
+
+    def reference(values: list[float]) -> Odometry:
+        msg = Odometry(child_frame_id='base_link')
+        msg.header.frame_id = 'world'
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345_000_000
+        msg.pose.covariance[0] = 0.5
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        p.x, p.y, p.z = values[:3]
+        o.x, o.y, o.z, o.w = values[3:7]
+        msg.twist.twist.angular.z = values[7]
+        return msg
+
+    def store(m: Odometry, v: list[float]) -> None:
+        m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = v[:3]
+        o = m.pose.pose.orientation
+        o.x, o.y, o.z, o.w = v[3:]
+
+    template = SerializedMessage(reference([0.0] * 8), [
+        (7, store), (1, lambda m, v: setattr(m.twist.twist.angular, 'z', v[0]))])
+    values = [0.1, -0.2, 0.3, 0.0, 0.0, 0.6, 0.8, -1.5]
+    data = template.bytes(12, 345_000_000, values[:7], values[7:])
+    # Same length and fields as rclpy's own serialization (whose padding bytes are arbitrary).
+    assert len(data) == len(serialize_message(reference(values)))
+    assert deserialize_message(data, Odometry) == reference(values)
+
+    names = [f'leg{i}_foot' for i in range(1, 7)]
+    contacts = SerializedMessage(JointState(name=names), [
+        (6, lambda m, v: setattr(m, 'effort', array('d', v)))])
+    decoded = deserialize_message(contacts.bytes(3, 7, [1.0, 2.0, 0.0, 4.5, 5.0, 6.0]),
+                                  JointState)
+    assert (decoded.header.stamp.sec, decoded.header.stamp.nanosec) == (3, 7)
+    assert list(decoded.name) == names and list(decoded.position) == []
+    assert list(decoded.effort) == [1.0, 2.0, 0.0, 4.5, 5.0, 6.0]

@@ -32,6 +32,7 @@ from sensor_msgs.msg import Imu, JointState, MagneticField
 from myrmex_kinematics.params import ParameterConfigError
 from myrmex_sim.errors import CommandError, SimError
 from myrmex_sim.lockstep import LockstepGate
+from myrmex_sim.nodes.cdr import SerializedMessage
 from myrmex_sim.params import SIM_PARAMS, config_from_params
 from myrmex_sim.robot import JOINT_NAMES, foot_names, load_robot_info
 from myrmex_sim.sim import NS_PER_S, Simulator
@@ -56,6 +57,10 @@ def _f64(values: Any) -> array:
 
 def _set(target: Any, v: Any) -> None:
     target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def _set_quaternion(target: Any, v: Any) -> None:
+    target.x, target.y, target.z, target.w = (float(x) for x in v)
 
 
 class SimNode(Node):
@@ -207,27 +212,43 @@ class SimNode(Node):
     def _publish_clock(self, force: bool = False) -> None:
         ns = self._sim.t_ns
         if force or ns != self._last_clock_ns:
-            self._pub_clock.publish(ClockMsg(clock=_stamp(ns)))
+            self._pub_clock.publish(self._msg_clock.bytes(ns // NS_PER_S, ns % NS_PER_S))
             self._last_clock_ns = ns
             self._clock_wall = time.monotonic()
 
     def _make_messages(self) -> None:
-        # Reused for every publication (publish copies the data): field checks run once.
-        self._msg_joints = JointState()
-        self._msg_joints.name = list(JOINT_NAMES)
-        self._msg_imu = Imu()
-        self._msg_imu.header.frame_id = 'imu_link'
-        self._msg_imu.orientation_covariance = self._no_orientation
-        self._msg_imu.angular_velocity_covariance = self._gyro_cov
-        self._msg_imu.linear_acceleration_covariance = self._accel_cov
-        self._msg_mag = MagneticField()
-        self._msg_mag.header.frame_id = 'imu_link'
-        self._msg_mag.magnetic_field_covariance = self._mag_cov
-        self._msg_truth = Odometry()
-        self._msg_truth.header.frame_id = 'world'
-        self._msg_truth.child_frame_id = 'base_link'
-        self._msg_contacts = JointState()
-        self._msg_contacts.name = list(foot_names())
+        # Serialized once with their constant fields; each publication rewrites the stamp
+        # and the numbers in place (see cdr.py).
+        n = len(JOINT_NAMES)
+        joints = JointState(name=list(JOINT_NAMES))
+        self._msg_joints = SerializedMessage(joints, [
+            (n, lambda m, v: setattr(m, 'position', array('d', v))),
+            (n, lambda m, v: setattr(m, 'velocity', array('d', v))),
+            (n, lambda m, v: setattr(m, 'effort', array('d', v)))])
+        imu = Imu()
+        imu.header.frame_id = 'imu_link'
+        imu.orientation_covariance = self._no_orientation
+        imu.angular_velocity_covariance = self._gyro_cov
+        imu.linear_acceleration_covariance = self._accel_cov
+        self._msg_imu = SerializedMessage(imu, [
+            (3, lambda m, v: _set(m.angular_velocity, v)),
+            (3, lambda m, v: _set(m.linear_acceleration, v))])
+        mag = MagneticField()
+        mag.header.frame_id = 'imu_link'
+        mag.magnetic_field_covariance = self._mag_cov
+        self._msg_mag = SerializedMessage(mag, [(3, lambda m, v: _set(m.magnetic_field, v))])
+        truth = Odometry(child_frame_id='base_link')
+        truth.header.frame_id = 'world'
+        self._msg_truth = SerializedMessage(truth, [
+            (3, lambda m, v: _set(m.pose.pose.position, v)),
+            (4, lambda m, v: _set_quaternion(m.pose.pose.orientation, v)),
+            (3, lambda m, v: _set(m.twist.twist.linear, v)),
+            (3, lambda m, v: _set(m.twist.twist.angular, v))])
+        feet = foot_names()
+        contacts = JointState(name=list(feet))
+        self._msg_contacts = SerializedMessage(contacts, [
+            (len(feet), lambda m, v: setattr(m, 'effort', array('d', v)))])
+        self._msg_clock = SerializedMessage(ClockMsg(), [])
 
     def _publish_samples(self, initial: bool = False) -> None:
         sim = self._sim
@@ -235,41 +256,24 @@ class SimNode(Node):
         if not any(due):
             return
         joints_due, imu_due, truth_due, contacts_due = due
-        stamp = _stamp(sim.t_ns)
+        sec, nanosec = divmod(sim.t_ns, NS_PER_S)
         if joints_due:
             js = sim.joint_state()
-            msg = self._msg_joints
-            msg.header.stamp = stamp
-            msg.position = _f64(js.position)
-            msg.velocity = _f64(js.velocity)
-            msg.effort = _f64(js.effort)
-            self._pub_joints.publish(msg)
+            self._pub_joints.publish(self._msg_joints.bytes(
+                sec, nanosec, js.position.tolist(), js.velocity.tolist(), js.effort.tolist()))
         if imu_due:
             r = sim.imu()
-            imu = self._msg_imu
-            imu.header.stamp = stamp
-            _set(imu.angular_velocity, r.gyro)
-            _set(imu.linear_acceleration, r.accel)
-            self._pub_imu.publish(imu)
-            mag = self._msg_mag
-            mag.header.stamp = stamp
-            _set(mag.magnetic_field, r.mag)
-            self._pub_mag.publish(mag)
+            self._pub_imu.publish(self._msg_imu.bytes(sec, nanosec, r.gyro.tolist(),
+                                                      r.accel.tolist()))
+            self._pub_mag.publish(self._msg_mag.bytes(sec, nanosec, r.mag.tolist()))
         if truth_due:
             gt = sim.ground_truth()
-            odom = self._msg_truth
-            odom.header.stamp = stamp
-            _set(odom.pose.pose.position, gt.position)
-            q = odom.pose.pose.orientation
-            q.x, q.y, q.z, q.w = (float(v) for v in gt.orientation)
-            _set(odom.twist.twist.linear, gt.linear)
-            _set(odom.twist.twist.angular, gt.angular)
-            self._pub_truth.publish(odom)
+            self._pub_truth.publish(self._msg_truth.bytes(
+                sec, nanosec, gt.position.tolist(), gt.orientation.tolist(), gt.linear.tolist(),
+                gt.angular.tolist()))
         if contacts_due:
-            contacts = self._msg_contacts
-            contacts.header.stamp = stamp
-            contacts.effort = _f64(sim.contacts().force)
-            self._pub_contacts.publish(contacts)
+            self._pub_contacts.publish(self._msg_contacts.bytes(
+                sec, nanosec, sim.contacts().force.tolist()))
 
     def _diagnose(self) -> None:
         sim = self._sim
