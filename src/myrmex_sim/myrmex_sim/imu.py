@@ -111,7 +111,8 @@ class ImuReading:
 
 
 def _quantise(x: NDArray[np.float64], lsb: float, full_scale: float) -> NDArray[np.float64]:
-    return np.clip(np.round(x / lsb), -full_scale / lsb, full_scale / lsb) * lsb
+    limit = full_scale / lsb
+    return np.minimum(np.maximum(np.rint(x / lsb), -limit), limit) * lsb
 
 
 class ImuSensor:

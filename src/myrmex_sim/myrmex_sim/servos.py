@@ -167,4 +167,4 @@ class ServoBank:
     def quantise(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Positions ``q`` (rad) rounded to the read-back resolution."""
         res = self.spec.resolution
-        return np.round(np.asarray(q, dtype=np.float64) / res) * res
+        return np.rint(np.asarray(q, dtype=np.float64) / res) * res

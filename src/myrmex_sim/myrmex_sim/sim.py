@@ -393,8 +393,8 @@ class Simulator:
     def ground_truth(self) -> GroundTruth:
         """True base_link pose (world) and twist (base_link axes)."""
         b = self._base()
-        return GroundTruth(self.t_ns, b.position, b.orientation, b.R.T @ b.linear,
-                           b.R.T @ b.angular)
+        linear, angular = np.array([b.linear, b.angular]) @ b.R
+        return GroundTruth(self.t_ns, b.position, b.orientation, linear, angular)
 
     def imu(self) -> ImuReading:
         """IMU reading now; acceleration is the mean over the time since the last reading."""
@@ -406,9 +406,11 @@ class Simulator:
             accel = np.zeros(3)
         self._imu_v_prev = b.linear.copy()
         self._imu_t_prev = t
-        specific = b.R.T @ (accel + np.array([0.0, 0.0, GRAVITY]))
-        return self.imu_sensor.read(t, specific, b.R.T @ b.angular,
-                                    b.R.T @ self.mag_field_world)
+        # One product turns all three world vectors into imu_link axes (rows: v @ R = R^T v).
+        world = np.array([accel, b.angular, self.mag_field_world])
+        world[0, 2] += GRAVITY
+        specific, angular, field = world @ b.R
+        return self.imu_sensor.read(t, specific, angular, field)
 
     def contacts(self) -> ContactSample:
         """Normal force on each foot now."""
