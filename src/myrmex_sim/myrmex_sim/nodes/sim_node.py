@@ -25,6 +25,7 @@ from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.timer import Timer
 from rclpy.utilities import ok, try_shutdown
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, MagneticField
@@ -122,9 +123,13 @@ class SimNode(Node):
         # 1 ms: overdue at once while free-running (each call steps for _BUDGET), and a
         # gentle poll when paced to the wall clock (real_time may be switched at run time).
         self._step_timer = self.create_timer(0.001, self._tick, clock=self._steady)
+        self._watch_timer: Timer | None = None
         if self._gate is not None:
+            # Runs only while the sim waits at a lockstep stop (an idle timer still costs
+            # the executor a wake-up per period).
             watch = min(0.02, self._gate.timeout / 4)
-            self.create_timer(watch, self._watch, clock=self._steady)
+            self._watch_timer = self.create_timer(watch, self._watch, clock=self._steady)
+            self._watch_timer.cancel()
         self.create_timer(1.0, self._diagnose, clock=self._steady)
         self._publish_samples(initial=True)
         self._publish_clock()
@@ -162,6 +167,8 @@ class SimNode(Node):
     # -------------------------------------------------------------------- step
     def _resume(self) -> None:
         self._blocked = False
+        if self._watch_timer is not None:
+            self._watch_timer.cancel()
         self._step_timer.reset()
 
     def _watch(self) -> None:
@@ -198,6 +205,8 @@ class SimNode(Node):
                 self._publish_clock()
                 self._blocked = True
                 self._step_timer.cancel()
+                if self._watch_timer is not None:
+                    self._watch_timer.reset()
                 return
             if limit is not None and sim.steps + chunk > limit:
                 return
