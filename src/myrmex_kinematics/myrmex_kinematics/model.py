@@ -91,6 +91,8 @@ class HexapodModel:
             (per leg for the leg links).
         total_mass: kg.
         standing_height: m, base_link origin above the feet plane in the nominal stance.
+        link_radius, foot_radius, body_thickness: m, the URDF's collision and visual shapes
+            (leg cylinders, the foot sphere centred on the tip, the body box height).
         p_base_foot_stand: (6, 3) m, nominal standing foot positions in base_link.
         q_stand: (6, 3) rad, the joint angles of the nominal stance.
         source: path of the YAML the model was read from.
@@ -125,6 +127,9 @@ class HexapodModel:
     q_stand: FloatArray
     body_length: float = 0.2
     body_width: float = 0.105
+    link_radius: float = 0.008
+    foot_radius: float = 0.006
+    body_thickness: float = 0.04
     source: str = ''
     mass_items: tuple[tuple[str, float, int, str], ...] = field(default=())
 
@@ -228,6 +233,7 @@ def load_model(path: str | Path | None = None) -> HexapodModel:
     hip_yaw = np.array([math.remainder(t - math.pi / 2, 2 * math.pi) for t in theta])
 
     links = _get(doc, 'links', 'root')
+    shapes = _get(doc, 'shapes', 'root')
     thigh = _get(links, 'thigh', 'links')
     a3 = _positive(thigh, 'a', 'links.thigh')
     d3 = _num(thigh, 'd', 'links.thigh')
@@ -304,6 +310,9 @@ def load_model(path: str | Path | None = None) -> HexapodModel:
         q_stand=_ro(np.zeros((6, 3))),
         body_length=_positive(body, 'length', 'body'),
         body_width=_positive(body, 'width', 'body'),
+        link_radius=_positive(shapes, 'link_radius', 'shapes'),
+        foot_radius=_positive(shapes, 'foot_radius', 'shapes'),
+        body_thickness=_positive(shapes, 'body_thickness', 'shapes'),
         source=str(src),
         mass_items=tuple(items),
     )

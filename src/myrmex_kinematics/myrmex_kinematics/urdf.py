@@ -25,10 +25,6 @@ from .model import JOINT_TYPES, HexapodModel, load_model
 
 __all__ = ['default_urdf_path', 'generate_urdf', 'main']
 
-_LINK_RADIUS = 0.008      # m, visual/collision radius of the leg links
-_FOOT_RADIUS = 0.006      # m, foot sphere (centred on the foot tip)
-_BODY_THICKNESS = 0.04    # m, body box height
-
 
 def default_urdf_path() -> Path:
     """Path of the committed generated URDF, ``data/myrmex.urdf`` inside the package."""
@@ -57,8 +53,8 @@ def _inertial(link: ET.Element, mass: float, xyz: tuple[float, float, float],
 
 
 def _rod(link: ET.Element, start: tuple[float, float, float],
-         end: tuple[float, float, float], colour: str) -> None:
-    """Visual and collision cylinder from start to end (link frame)."""
+         end: tuple[float, float, float], colour: str, radius: float) -> None:
+    """Visual and collision cylinder of ``radius`` (m) from start to end (link frame)."""
     dx, dy, dz = (e - s for s, e in zip(start, end, strict=True))
     length = math.sqrt(dx * dx + dy * dy + dz * dz)
     if length < 1e-9:
@@ -70,7 +66,7 @@ def _rod(link: ET.Element, start: tuple[float, float, float],
         el = ET.SubElement(link, tag)
         ET.SubElement(el, 'origin', xyz=_vec(*mid), rpy=_vec(0.0, pitch, yaw))
         geo = ET.SubElement(el, 'geometry')
-        ET.SubElement(geo, 'cylinder', radius=_f(_LINK_RADIUS), length=_f(length))
+        ET.SubElement(geo, 'cylinder', radius=_f(radius), length=_f(length))
         if tag == 'visual':
             ET.SubElement(el, 'material', name=colour)
 
@@ -86,7 +82,7 @@ def generate_urdf(model: HexapodModel) -> str:
         ET.SubElement(mat, 'color', rgba=rgba)
 
     base = ET.SubElement(robot, 'link', name='base_link')
-    dims = (model.body_length, model.body_width, _BODY_THICKNESS)
+    dims = (model.body_length, model.body_width, model.body_thickness)
     _inertial(base, model.body_mass, (0.0, 0.0, 0.0), dims)
     for tag in ('visual', 'collision'):
         el = ET.SubElement(base, tag)
@@ -101,20 +97,20 @@ def generate_urdf(model: HexapodModel) -> str:
     for i, leg in enumerate(model.leg_names):
         coxa = ET.SubElement(robot, 'link', name=f'{leg}_coxa')
         _inertial(coxa, model.coxa_mass, (a3 / 2, 0.0, d3 / 2), (a3, 0.03, abs(d3)))
-        _rod(coxa, (0.0, 0.0, 0.0), (0.0, 0.0, d3), 'leg')
-        _rod(coxa, (0.0, 0.0, d3), (a3, 0.0, d3), 'leg')
+        _rod(coxa, (0.0, 0.0, 0.0), (0.0, 0.0, d3), 'leg', model.link_radius)
+        _rod(coxa, (0.0, 0.0, d3), (a3, 0.0, d3), 'leg', model.link_radius)
         femur = ET.SubElement(robot, 'link', name=f'{leg}_femur')
         _inertial(femur, model.femur_mass, (a2 / 2, 0.0, 0.0), (a2, 0.03, 0.03))
-        _rod(femur, (0.0, 0.0, 0.0), (a2, 0.0, 0.0), 'leg')
+        _rod(femur, (0.0, 0.0, 0.0), (a2, 0.0, 0.0), 'leg', model.link_radius)
         tibia = ET.SubElement(robot, 'link', name=f'{leg}_tibia')
         _inertial(tibia, model.tibia_mass, (a1 / 2, 0.0, 0.0), (a1, 0.02, 0.02))
-        _rod(tibia, (0.0, 0.0, 0.0), (a1, 0.0, 0.0), 'leg')
+        _rod(tibia, (0.0, 0.0, 0.0), (a1, 0.0, 0.0), 'leg', model.link_radius)
         foot = ET.SubElement(robot, 'link', name=f'{leg}_foot')
         for tag in ('visual', 'collision'):
             el = ET.SubElement(foot, tag)
             ET.SubElement(el, 'origin', xyz='0 0 0', rpy='0 0 0')
             geo = ET.SubElement(el, 'geometry')
-            ET.SubElement(geo, 'sphere', radius=_f(_FOOT_RADIUS))
+            ET.SubElement(geo, 'sphere', radius=_f(model.foot_radius))
             if tag == 'visual':
                 ET.SubElement(el, 'material', name='foot')
 

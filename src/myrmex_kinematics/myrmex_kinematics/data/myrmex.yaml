@@ -32,6 +32,13 @@ links:
   femur: {a: 0.101}               # a_2i
   tibia: {a: 0.151}               # a_1i
 
+# Collision and visual shapes of the URDF (not in the paper; sized to the aluminium parts).
+# The simulator's foot contact is the foot sphere, centred on the foot tip.
+shapes:
+  link_radius: 0.008       # leg link cylinders
+  foot_radius: 0.006       # foot sphere
+  body_thickness: 0.040    # body box height
+
 # Eighteen Hitec HSR-5990TG servos (datasheet at 7.4 V: 0.14 s/60 deg, 30 kgf cm;
 # 600-2400 us gives about 180 deg of travel).
 servo:
