@@ -27,6 +27,7 @@ from typing import Any
 import yaml
 
 from myrmex_hw.errors import CalibrationError
+from myrmex_kinematics import JOINT_NAMES
 
 __all__ = [
     'JOINT_NAMES',
@@ -37,8 +38,6 @@ __all__ = [
     'load_calibration',
 ]
 
-JOINT_NAMES: tuple[str, ...] = tuple(
-    f'leg{i}_{j}' for i in range(1, 7) for j in ('thigh', 'femur', 'tibia'))
 PROTOCOLS = ('hmi', 'dynamixel', 'mock')
 
 
