@@ -3,7 +3,9 @@
 The node runs as its own process (the installed ``sim`` executable), headless, free-running,
 with every output topic published at its default rate and subscribed to over DDS on
 localhost by this process. A second run adds lockstep with an echo controller that answers
-every 75 ms tick. Prints the numbers; asserts nothing.
+every 75 ms tick. A last run puts the node in this process, with a subscriber process, to split
+its CPU time into physics, sampling, publishing and the rest. Prints the numbers; asserts
+nothing.
 
     scripts/rosenv python bench/bench_sim.py [seconds]
 """
@@ -235,6 +237,91 @@ def bench_node(seconds: float, lockstep: bool) -> None:
                 proc.wait()
 
 
+_SUBSCRIBER = """
+import sys
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState, MagneticField
+rclpy.init(domain_id=int(sys.argv[1]))
+node = Node('bench_sim_subscriber')
+for topic, kind in (('joint_states', JointState), ('imu/data_raw', Imu),
+                    ('imu/mag', MagneticField), ('sim/ground_truth', Odometry),
+                    ('sim/foot_contacts', JointState)):
+    node.create_subscription(kind, topic, lambda _msg: None, qos_profile_sensor_data)
+node.create_subscription(Clock, '/clock', lambda _msg: None, QoSProfile(depth=10))
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def bench_node_breakdown(seconds: float) -> None:
+    """Where the node's CPU goes: the node in this process, free-running, every output
+    subscribed by a second process; thread CPU time around each part."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from myrmex_sim.nodes.sim_node import SimNode
+
+    acc = {'physics': 0.0, 'samples': 0.0, 'publish': 0.0, 'clock': 0.0, 'publishes': 0.0}
+
+    def timed(func: Any, key: str) -> Any:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.thread_time()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                acc[key] += time.thread_time() - t0
+                if key in ('publish', 'clock'):
+                    acc['publishes'] += 1
+        return wrapper
+
+    with _domain() as domain:
+        sub = subprocess.Popen([sys.executable, '-c', _SUBSCRIBER, str(domain)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain)
+        node = SimNode(context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        try:
+            sim = node._sim
+            sim.world.step = timed(sim.world.step, 'physics')  # type: ignore[method-assign]
+            node._publish_samples = timed(node._publish_samples, 'samples')  # type: ignore[method-assign]
+            for pub in node.publishers:
+                key = 'clock' if pub is node._pub_clock else 'publish'
+                pub.publish = timed(pub.publish, key)  # type: ignore[method-assign]
+            end = time.monotonic() + 3.0                      # discovery and warm-up
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+            acc.update(dict.fromkeys(acc, 0.0))
+            s0, cpu0, t0 = sim.steps, time.process_time(), time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                executor.spin_once(timeout_sec=0.01)
+            cpu = time.process_time() - cpu0
+            sim_s = (sim.steps - s0) * sim.dt
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            sub.send_signal(2)
+            sub.wait(10)
+        ms = {k: acc[k] / sim_s * 1e3 for k in ('physics', 'samples', 'publish', 'clock')}
+        rest = cpu / sim_s * 1e3 - ms['physics'] - ms['samples'] - ms['clock']
+        published = acc['publish'] + acc['clock']
+        OUT.write(f'sim node in-process, free run, CPU per simulated second: '
+                  f'{cpu / sim_s * 1e3:.1f} ms ({sim_s / cpu:.1f}x): pybullet step '
+                  f'{ms["physics"]:.1f} ms ({acc["physics"] / (sim_s / sim.dt) * 1e6:.0f} us per '
+                  f'step), sampling {ms["samples"] - ms["publish"]:.1f} ms, publishing '
+                  f'{published / sim_s * 1e3:.1f} ms ({acc["publishes"] / sim_s:.0f} messages, '
+                  f'{published / max(acc["publishes"], 1) * 1e6:.1f} us each), executor and '
+                  f'stepping loop {rest:.1f} ms\n')
+
+
 def main() -> int:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
     OUT.write(f'machine load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs\n')
@@ -242,6 +329,7 @@ def main() -> int:
     bench_core(min(seconds, 5.0))
     bench_node(seconds, lockstep=False)
     bench_node(seconds, lockstep=True)
+    bench_node_breakdown(seconds)
     return 0
 
 
