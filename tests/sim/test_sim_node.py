@@ -203,7 +203,7 @@ def _lockstep_run(harness: Any, delay: float) -> list[tuple[int, tuple[float, ..
 
 
 def test_lockstep_results_do_not_depend_on_timing(ros_domain: int) -> None:
-    from conftest import RclpyHarness
+    from support.ros import RclpyHarness
 
     runs = []
     for delay in (0.0, 0.02):
