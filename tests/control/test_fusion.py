@@ -318,3 +318,21 @@ def test_tilt_agrees_with_ahrs_madgwick_marg_and_beats_it_on_bias():
                                                              strict=True)])
     assert between.max() < 3.0
     assert np.sqrt(np.mean(ours_err ** 2)) < np.sqrt(np.mean(theirs_err ** 2))
+
+
+def test_orientation_covariance_widens_yaw_without_a_heading_reference() -> None:
+    from myrmex_control.fusion import FusionStatus, orientation_covariance
+
+    with_mag = orientation_covariance(FusionStatus(initialized=True, mag_used=True), True,
+                                      0.01, 0.05, 0.5)
+    gyro_only = orientation_covariance(FusionStatus(initialized=True), False, 0.01, 0.05, 0.5)
+    reinit = orientation_covariance(FusionStatus(initialized=True, reinitialized=True), True,
+                                    0.01, 0.05, 0.5)
+    assert with_mag == pytest.approx([1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 2.5e-3])
+    assert gyro_only[8] == pytest.approx(0.25) and gyro_only[0] == pytest.approx(1e-4)
+    assert reinit[8] == pytest.approx(2.5e-3)
+
+
+def test_corrected_rate_removes_the_bias_estimate() -> None:
+    flt = MahonyFilter(bias0=np.array([0.01, -0.02, 0.03]))
+    assert flt.corrected_rate([0.1, 0.1, 0.1]) == pytest.approx([0.09, 0.12, 0.07])

@@ -55,6 +55,7 @@ __all__ = [
     'FusionConfig',
     'FusionStatus',
     'MahonyFilter',
+    'orientation_covariance',
     'orientation_from_accel_mag',
 ]
 
@@ -134,6 +135,26 @@ class FusionStatus:
     accel_rejected: bool = False
     mag_used: bool = False
     mag_rejected: bool = False
+
+
+def orientation_covariance(status: FusionStatus, heading_referenced: bool,
+                           tilt_stddev: float, yaw_stddev: float,
+                           yaw_stddev_without_mag: float) -> list[float]:
+    """Row-major 3x3 covariance (rad²) of an orientation estimate, as sensor_msgs/Imu carries it.
+
+    Roll and pitch get ``tilt_stddev``; yaw gets ``yaw_stddev`` when the magnetometer
+    referenced the heading in this update (or re-initialised it), otherwise the larger
+    ``yaw_stddev_without_mag`` of a heading that only integrates the gyro.
+
+    Args:
+        status: the status of the update that produced the estimate.
+        heading_referenced: a magnetometer sample was given to that update.
+        tilt_stddev, yaw_stddev, yaw_stddev_without_mag: standard deviations, rad.
+    """
+    tilt = tilt_stddev ** 2
+    with_mag = status.mag_used or (status.reinitialized and heading_referenced)
+    yaw = (yaw_stddev if with_mag else yaw_stddev_without_mag) ** 2
+    return [tilt, 0.0, 0.0, 0.0, tilt, 0.0, 0.0, 0.0, yaw]
 
 
 def _vector(name: str, value: ArrayLike) -> FloatArray:
@@ -239,6 +260,10 @@ class MahonyFilter:
         """Forget the attitude (the next sample initialises it); keep the bias estimate."""
         self.q = None
         self.status = FusionStatus()
+
+    def corrected_rate(self, gyro: ArrayLike) -> FloatArray:
+        """``gyro`` (rad/s, imu_link, shape (3,)) with the estimated bias removed."""
+        return _vector('gyro', gyro) - self.bias
 
     def accel_weight(self, accel_norm: float) -> float:
         """Weight 0..1 of an accelerometer sample of magnitude ``accel_norm`` (m/s^2)."""

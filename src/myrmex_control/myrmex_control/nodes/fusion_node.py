@@ -30,7 +30,7 @@ from sensor_msgs.msg import Imu, MagneticField
 from std_msgs.msg import Header
 
 from myrmex_control.errors import FusionInputError
-from myrmex_control.fusion import MahonyFilter
+from myrmex_control.fusion import MahonyFilter, orientation_covariance
 from myrmex_control.fusion_params import TABLE, config_from_params
 from myrmex_control.quaternion import quat_to_euler
 from myrmex_kinematics.params import ParameterConfigError
@@ -120,11 +120,10 @@ class ImuFusionNode(Node):
         out.header = msg.header
         out.orientation.x, out.orientation.y, out.orientation.z, out.orientation.w = (
             float(x) for x in q)
-        rp = float(self._params['orientation_stddev']) ** 2
-        yaw = float(self._params['yaw_stddev' if status.mag_used or (
-            status.reinitialized and mag is not None) else 'yaw_stddev_without_mag']) ** 2
-        out.orientation_covariance = [rp, 0.0, 0.0, 0.0, rp, 0.0, 0.0, 0.0, yaw]
-        w = np.array([g.x, g.y, g.z]) - self._filter.bias
+        out.orientation_covariance = orientation_covariance(
+            status, mag is not None, float(self._params['orientation_stddev']),
+            float(self._params['yaw_stddev']), float(self._params['yaw_stddev_without_mag']))
+        w = self._filter.corrected_rate([g.x, g.y, g.z])
         out.angular_velocity.x, out.angular_velocity.y, out.angular_velocity.z = (
             float(x) for x in w)
         out.angular_velocity_covariance = msg.angular_velocity_covariance
