@@ -302,14 +302,30 @@ def _install_signal_handlers() -> Callable[[], None]:
     return restore
 
 
+def _demo(namespace: str, output: Path = Path('output')) -> int:
+    """Run the demo experiment, then list what it wrote."""
+    from myrmex_control.experiments.cli import main as experiments_main
+
+    status = int(experiments_main(['demo', '--output', str(output),
+                                   *(['--namespace', namespace] if namespace else [])]) or 0)
+    folder = output / 'demo'
+    if folder.is_dir():
+        sys.stdout.write(f'wrote {folder.resolve()}:\n')
+        for path in sorted(folder.iterdir()):
+            if path.is_dir():
+                size = sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
+                sys.stdout.write(f'  {path.name}/  (bag, {size / 1e6:.1f} MB; open with '
+                                 f'myrmex_bag info {path})\n')
+            else:
+                sys.stdout.write(f'  {path.name}\n')
+    return status
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``myrmex_launch``; returns the process exit code."""
     args = _parse_args(argv)
     if args.job == 'demo':
-        from myrmex_control.experiments.cli import main as experiments_main
-
-        return int(experiments_main(['demo', *(['--namespace', args.namespace]
-                                                 if args.namespace else [])]) or 0)
+        return _demo(args.namespace)
     overrides: dict[str, dict[str, Any]] = {}
     try:
         for text in args.overrides:
