@@ -231,9 +231,19 @@ def test_every_scenario_runs_in_the_node(rclpy_context: Any, scenario: str) -> N
         return msg is not None and msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 \
             >= seconds
 
-    assert h.spin_until(lambda: stamped_after(0.2), 30.0)
+    assert h.spin_until(lambda: stamped_after(0.2) and 'sim/ground_truth' in probe.last
+                        and 'sim/foot_contacts' in probe.last, 30.0)
     assert node._sim.config.scenario == scenario
     assert np.all(np.isfinite(probe.last['joint_states'].position))
+    # The robot stands in every world: upright, its body above the ground it stands on, and
+    # at least three feet carrying its 3.604 kg (35.3 N).
+    pose = probe.last['sim/ground_truth'].pose.pose
+    q = pose.orientation
+    tilt = 2.0 * math.asin(min(1.0, math.hypot(q.x, q.y)))
+    assert tilt < math.radians(45.0), f'{scenario}: body tilted {math.degrees(tilt):.1f} deg'
+    forces = np.array(probe.last['sim/foot_contacts'].effort)
+    assert np.count_nonzero(forces > 1.0) >= 3, f'{scenario}: contact forces {forces}'
+    assert 0.5 * 35.3 < forces.sum() < 3.0 * 35.3, f'{scenario}: contact forces {forces}'
 
 
 def test_bus_emulation_in_the_node(rclpy_context: Any) -> None:
