@@ -94,8 +94,11 @@ def test_non_finite_command_is_refused():
 
 # --- the planner on a kinematic plant ------------------------------------------------------
 
+GROUND_Z = float(MODEL.p_base_foot_stand[0, 2])  # flat ground under the level body, m
+
+
 class Plant:
-    """Feet follow the swing targets exactly; stance feet stay on the ground.
+    """Feet follow the swing targets down to the flat ground; stance feet stay on it.
 
     Also integrates the body pose in the world from the twist, and records every tick.
     """
@@ -121,6 +124,7 @@ class Plant:
                 if swing.mask[i]:
                     qi = np.where(np.arange(6)[:, None] == i, swing.position, MODEL.q_stand)
                     self.feet[i] = fk(MODEL, qi)[i]
+                    self.feet[i, 2] = max(self.feet[i, 2], GROUND_Z)  # the ground stops it
                 else:
                     self.feet[i] = self.feet[i] - (v + np.cross(w, self.feet[i])) * dt
             c_, s_ = math.cos(self.yaw), math.sin(self.yaw)
@@ -134,20 +138,29 @@ class Plant:
         return t0 + n * dt
 
 
-def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed():
-    plant = Plant(GaitPlanner(MODEL))
+@pytest.mark.parametrize('beta', [0.5, 0.55])
+def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta):
+    cfg = GaitConfig(duty_factors={'tripod': beta, 'ripple': 2 / 3, 'wave': 5 / 6})
+    plant = Plant(GaitPlanner(MODEL, cfg))
     plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
-    for rec in plant.log:
-        assert rec['mask'].sum() == 3
-        assert not rec['messages']
-    assert plant.x == pytest.approx(0.06 * (9.0 - 0.75 / 2), abs=0.01)  # minus the start ramp
+    swinging = np.array([r['mask'].sum() for r in plant.log])
+    assert not any(r['messages'] for r in plant.log)
+    if beta == 0.5:
+        assert np.all(swinging == 3)
+    else:  # both tripods on the ground for (beta - 0.5) of every half cycle
+        assert set(swinging.tolist()) == {0, 3}
+        assert np.mean(swinging == 0) == pytest.approx(2 * (beta - 0.5), abs=0.02)
+    t_sp = beta * 1.5
+    assert plant.x == pytest.approx(0.06 * (9.0 - t_sp / 2), abs=0.01)  # minus the start ramp
     assert abs(plant.y) < 1e-9 and abs(plant.yaw) < 1e-9
     # the feet stay within half a stride of their neutral points, from the first step on
     feet = np.array([r['feet'] for r in plant.log])
     offset = np.abs(feet[..., 0] - MODEL.p_base_foot_stand[:, 0])
-    stride = 0.06 * 0.5 * 1.5
+    stride = 0.06 * t_sp
     assert offset.max() < 0.5 * stride + 1e-3
     assert offset[:150].max() < 0.5 * stride + 1e-3  # the first cycle too
+    # every foot lands on the ground, touchdown_depth below it (the plant stops it there)
+    np.testing.assert_allclose(feet[-1, :, 2], GROUND_Z, atol=1e-9)
 
 
 @pytest.mark.parametrize('gait', ['ripple', 'wave'])
@@ -198,7 +211,7 @@ def test_turning_on_the_spot_and_sideways_walking():
 
 def test_aep_is_the_exact_planar_motion_of_the_neutral_point():
     planner = GaitPlanner(MODEL)
-    t_sp = 0.75
+    t_sp = planner.config.duty_factor * planner.config.cycle_time
     for leg in range(6):
         n = MODEL.p_base_foot_stand[leg]
         aep = planner.aep(leg, [0.0, 0.0, 0.3], -0.1)
@@ -213,13 +226,14 @@ def test_aep_is_the_exact_planar_motion_of_the_neutral_point():
 
 def test_commands_are_limited_to_speed_yaw_rate_and_stride():
     planner = GaitPlanner(MODEL, GaitConfig(max_speed=0.06, stride_length=0.04))
+    t_sp = planner.config.duty_factor * planner.config.cycle_time
     cmd, limited = planner.limit_command(1.0, 0.0, 0.0)
     assert limited
-    assert cmd[0] * 0.75 == pytest.approx(0.04)
+    assert cmd[0] * t_sp == pytest.approx(0.04)
     cmd, limited = planner.limit_command(0.0, 0.0, 5.0)
     assert limited and cmd[2] <= 0.3
     travel = 2 * max(np.linalg.norm(MODEL.p_base_foot_stand[:, :2], axis=1)) * math.sin(
-        cmd[2] * 0.75 / 2)
+        cmd[2] * t_sp / 2)
     assert travel <= 0.04 + 1e-9
     cmd, limited = planner.limit_command(0.03, 0.0, 0.0)
     assert not limited and cmd[0] == 0.03
@@ -228,7 +242,7 @@ def test_commands_are_limited_to_speed_yaw_rate_and_stride():
 def test_gait_switch_at_runtime_lands_every_leg_before_the_new_pattern():
     planner = GaitPlanner(MODEL)
     plant = Plant(planner)
-    end = plant.run(0.0, 2.2, (0.05, 0.0, 0.0))
+    end = plant.run(0.0, 2.0, (0.05, 0.0, 0.0))  # phase 1/3: legs 1, 3, 5 in the air
     planner.configure(GaitConfig(gait='wave'))
     end = plant.run(end, 8.0, (0.05, 0.0, 0.0))
     modes = [r['mode'] for r in plant.log]

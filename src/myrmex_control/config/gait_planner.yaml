@@ -2,7 +2,7 @@
 gait_planner:
   ros__parameters:
     gait: tripod                     # tripod | ripple | wave (switchable at runtime)
-    tripod_duty_factor: 0.5          # support fraction; the paper's beta_leg
+    tripod_duty_factor: 0.55         # support fraction; > 0.5: both tripods on the ground for 75 ms
     ripple_duty_factor: 0.6666666666666666
     wave_duty_factor: 0.8333333333333334
     cycle_time: 1.5                  # s
@@ -15,6 +15,7 @@ gait_planner:
     cmd_timeout: 0.5                 # s
     joint_states_timeout: 0.2        # s
     settle_tolerance: 0.006          # m
+    touchdown_depth: 0.001           # m, AEP below the lift-off height
     knots: 9
     rate: 50.0                       # Hz
     diagnostics_period: 1.0          # s

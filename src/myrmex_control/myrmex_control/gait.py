@@ -32,7 +32,8 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twi
    its AEP is where the foot must touch down so that, carried back by the expected body
    twist ``xi`` for one stance ``T_sp``, it passes its neutral point (the model's
    ``p_base_foot_stand``) at mid-stance: ``AEP_xy = exp(+xi T_sp / 2) neutral_xy`` (exact
-   planar rigid motion, so turning and sideways walking work), ``AEP_z = PEP_z``.
+   planar rigid motion, so turning and sideways walking work),
+   ``AEP_z = PEP_z - touchdown_depth``.
    The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
    that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
    leg stays in stance (more support is always safe) and the failure is reported.
@@ -68,8 +69,9 @@ What it can assume about feet at the transitions:
 * touchdown: the last target (sent in the last tick with ``tau < 1``) is within a few
   micrometres of the AEP with zero velocity; from the next tick the leg is in stance and
   its foot is wherever the leg then is: take the current joint angles as the stance
-  starting point, do not snap to a nominal position. ``AEP_z`` is the lift-off height in
-  ``base_link``, so on uneven ground the foot lands where the terrain stops it or hangs
+  starting point, do not snap to a nominal position. ``AEP_z`` is slightly below the
+  lift-off height in ``base_link``, so on flat ground the ground stops the foot just before
+  the end of its swing; on uneven ground it lands where the terrain stops it or hangs
   above a hole, and the stance legs' whole-body motion absorbs the difference;
 * there is never a tick with fewer stance legs than the pattern allows (three for the
   tripod) and never two adjacent legs in swing.
@@ -191,6 +193,9 @@ class GaitConfig:
         settle_tolerance: a foot this close to its neutral point (horizontally) needs no
             re-centring step when stopping, m.
         knots: samples of the swing curve solved by the IK (the paper's n_s).
+        touchdown_depth: the AEP lies this far below the lift-off height, so that the ground
+            stops and loads the foot at the end of its swing instead of the foot arriving
+            unloaded (servo lag, a foot a millimetre high), m.
         deadband_speed: commands below this speed count as zero, m/s.
         deadband_yaw: yaw rates below this count as zero, rad/s.
         max_step_dt: longest time step integrated at once (a stalled clock), s.
@@ -198,7 +203,7 @@ class GaitConfig:
 
     gait: str = 'tripod'
     duty_factors: Mapping[str, float] = field(default_factory=lambda: {
-        'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6})
+        'tripod': 0.55, 'ripple': 2 / 3, 'wave': 5 / 6})
     cycle_time: float = 1.5
     stride_length: float = 0.1
     step_height: float = 0.03
@@ -209,6 +214,7 @@ class GaitConfig:
     cmd_timeout: float = 0.5
     settle_tolerance: float = 0.006
     knots: int = 9
+    touchdown_depth: float = 0.001
     deadband_speed: float = 1e-3
     deadband_yaw: float = 1e-3
     max_step_dt: float = 0.1
@@ -229,7 +235,7 @@ class GaitConfig:
             if not (math.isfinite(value) and value > 0.0):
                 errors.append(f'{name}: must be positive and finite, got {value!r}')
         for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
-                     'deadband_yaw'):
+                     'deadband_yaw', 'touchdown_depth'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')
@@ -644,9 +650,10 @@ class GaitPlanner:
 
     def _plan(self, leg: int, pep: FloatArray,
               expected: FloatArray) -> tuple[_Swing | None, str]:
-        """Plan the swing of ``leg`` from ``pep``; shortened or lowered if unsolvable."""
+        """Plan the swing of ``leg`` from ``pep`` to ``touchdown_depth`` below the lift-off
+        height; shortened or lowered if unsolvable."""
         cfg = self._active
-        aep = self.aep(leg, expected, float(pep[2]))
+        aep = self.aep(leg, expected, float(pep[2]) - cfg.touchdown_depth)
         attempts = [(f, 1.0) for f in (1.0, 0.5, 0.25, 0.0)] + [(0.0, 0.5), (0.0, 0.25)]
         for fraction, lift in attempts:
             target = pep + fraction * (aep - pep)

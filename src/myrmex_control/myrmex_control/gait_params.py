@@ -21,7 +21,7 @@ def _duty(gait: str, default: float) -> ParamSpec:
 TABLE = ParamTable([
     ParamSpec('gait', 'tripod', 'gait pattern; a change takes effect once every leg has '
               'landed', choices=GAITS),
-    _duty('tripod', 0.5),
+    _duty('tripod', 0.55),
     _duty('ripple', MIN_DUTY_FACTOR['ripple']),
     _duty('wave', MIN_DUTY_FACTOR['wave']),
     ParamSpec('cycle_time', 1.5, 'gait cycle time T_c = T_sp + T_ip (s); a change takes '
@@ -42,6 +42,8 @@ TABLE = ParamTable([
               "lift-off points (the planner's own estimate is used) (s)", (0.01, 10.0)),
     ParamSpec('settle_tolerance', 0.006, 'when stopping, a foot this close to its neutral '
               'point (horizontally) is not re-placed (m)', (0.001, 0.05)),
+    ParamSpec('touchdown_depth', 0.001, 'the swing ends this far below its lift-off height, '
+              'so that the ground stops and loads the foot (m)', (0.0, 0.02)),
     ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
               (3, 50)),
     ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
@@ -67,4 +69,5 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         cmd_timeout=float(values['cmd_timeout']),
         settle_tolerance=float(values['settle_tolerance']),
         knots=int(values['knots']),
+        touchdown_depth=float(values['touchdown_depth']),
     )
