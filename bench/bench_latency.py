@@ -128,9 +128,12 @@ def bench(seconds: float, rate: float, domain_id: int) -> int:
             def on_relay(msg: JointState) -> None:
                 arrivals_relay[_ns(msg.header.stamp)] = clock.now().nanoseconds
 
-            node.create_subscription(JointState, 'joint_commands', on_cmd, reliable)
-            node.create_subscription(DiagnosticStatus, 'posture/tick_inputs', on_tick, reliable)
-            node.create_subscription(JointState, 'relay/out', on_relay, reliable)
+            # The probe keeps everything delivered to it (5 s at 200 Hz), so that a missed tick
+            # is one the graph lost, not one the probe dropped while it was descheduled.
+            collect = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            node.create_subscription(JointState, 'joint_commands', on_cmd, collect)
+            node.create_subscription(DiagnosticStatus, 'posture/tick_inputs', on_tick, collect)
+            node.create_subscription(JointState, 'relay/out', on_relay, collect)
 
             def on_timer() -> None:
                 now = clock.now()

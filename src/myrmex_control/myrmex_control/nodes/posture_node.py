@@ -1,10 +1,11 @@
 """``posture_controller``: rclpy adapter over :class:`myrmex_control.posture.PostureCore`.
 
-Subscribes ``imu/data``, ``joint_states`` (sensor QoS), ``gait/swing_targets``,
-``gait/body_twist``, ``body_pose`` (reliable, depth 10). Publishes ``joint_commands``
-(sensor_msgs/JointState, all 18 joints, header.stamp = the tick time), ``posture/stability_margin``
-(std_msgs/Float64, m), ``posture/tick_inputs`` (diagnostic_msgs/DiagnosticStatus, format in
-:mod:`myrmex_control.posture`) and ``/diagnostics``.
+Subscribes ``imu/data`` (sensor QoS with a history of 200), ``joint_states`` (sensor QoS),
+``gait/swing_targets``, ``gait/body_twist``, ``body_pose`` (reliable, depth 10). Publishes
+``joint_commands`` (sensor_msgs/JointState, all 18 joints, header.stamp = the tick time),
+``posture/stability_margin`` (std_msgs/Float64, m), ``posture/tick_inputs``
+(diagnostic_msgs/DiagnosticStatus, format in :mod:`myrmex_control.posture`) and
+``/diagnostics``.
 
 A tick runs on a timer of period ``period`` on the node clock (sim time under
 ``use_sim_time``), or, with ``tick_source: imu``, on every ``imu/data`` sample (for a control
@@ -52,6 +53,9 @@ from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_kinematics.params import ParameterConfigError
 
 _JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
+#: History of the ``imu/data`` subscription (sensor-data profile otherwise): 1 s at 200 Hz,
+#: so that a descheduled process handles every sample late instead of dropping ticks.
+IMU_DEPTH = 200
 
 
 def _f64(values: Any) -> array:
@@ -93,7 +97,10 @@ class PostureControllerNode(Node):
         self._pub_inputs = self.create_publisher(DiagnosticStatus, 'posture/tick_inputs',
                                                  reliable)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        self.create_subscription(Imu, 'imu/data', self._on_imu, qos_profile_sensor_data)
+        imu_qos = QoSProfile(depth=IMU_DEPTH, reliability=qos_profile_sensor_data.reliability,
+                             durability=qos_profile_sensor_data.durability,
+                             history=qos_profile_sensor_data.history)
+        self.create_subscription(Imu, 'imu/data', self._on_imu, imu_qos)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
                                  qos_profile_sensor_data)
         self.create_subscription(JointState, 'gait/swing_targets', self._on_swing, reliable)
