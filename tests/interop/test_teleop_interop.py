@@ -55,14 +55,14 @@ def test_cmd_vel_walks_turns_and_stops_the_robot(launch_nodes: Any, rclpy_contex
     text = json.dumps(report)
     # Commanded: 0.06 m/s, then 0.3 rad/s, 5 s each (0.30 m, 1.5 rad). What the gait achieves
     # of that is the gait's own test; here the robot must clearly walk forward, stop, turn
-    # left, and stay up. Seen on a loaded 2-core machine: 0.04-0.07 m, 0.42-0.69 rad, < 5 mm
-    # and < 0.02 rad at rest after the walk.
+    # left, stop again, and stay up. Seen: 0.14 m and 1.24 rad on an otherwise idle 2-core
+    # machine (0.04-0.07 m and 0.42-0.69 rad under heavy load); under 1 mm and 0.001 rad at
+    # rest after the walk and after the turn.
     assert report['walk_forward_m'] >= 0.03, text
     assert abs(report['walk_lateral_m']) <= 0.3 * report['walk_forward_m'], text
     assert report['stop_after_walk_m'] <= 0.01, text
     assert abs(report['stop_after_walk_yaw_rad']) <= 0.05, text
     assert report['turn_yaw_rad'] >= 0.3, text
     assert max(report['z_m']) - min(report['z_m']) <= 0.02, text
-    # Known defect (reported to the gait and posture owners): after a turn the robot keeps
-    # drifting for seconds once the zero command has been held (seen 0.02-0.13 m and up to
-    # 0.3 rad). It is measured here (report['stop_after_turn_*']) but not yet asserted.
+    assert report['stop_after_turn_m'] <= 0.01, text
+    assert abs(report['stop_after_turn_yaw_rad']) <= 0.05, text
