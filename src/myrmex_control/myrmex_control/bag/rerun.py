@@ -34,17 +34,11 @@ import numpy as np
 
 from myrmex_control.posture import (
     INPUT_KEYS,
-    JOINT_NAMES,
-    BodyPoseRef,
-    BodyTwist,
-    ImuAttitude,
-    JointSample,
     PostureCore,
     PostureInputs,
     PostureState,
-    SwingTargets,
-    quat_to_roll_pitch,
 )
+from myrmex_control.posture_io import input_from_msg, swing_mask
 from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_kinematics import load_model
 
@@ -146,11 +140,6 @@ def _topic(namespace: str, name: str) -> str:
     return f'/{ns}/{name}' if ns else f'/{name}'
 
 
-def _stamp_s(msg: Any) -> float:
-    # As the node converts header stamps (posture_node._stamp_s).
-    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
-
-
 def _parameter_value(value: Any) -> Any:
     kinds = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
              5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
@@ -233,7 +222,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             key = input_topics[message.topic]
             stamp = stamp_ns(decoded)
             assert stamp is not None
-            sample = _convert(key, decoded, js_positions)
+            sample = input_from_msg(key, decoded, js_positions)
             low, high = stamp_range.get(key, (stamp, stamp))
             stamp_range[key] = (min(low, stamp), max(high, stamp))
             if sample is not None:
@@ -328,47 +317,8 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     return report
 
 
-_JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
-
-
 def _seed(command: Any, swing: Any) -> PostureState:
     """The core state after a tick that published ``command`` with ``swing`` targets in use."""
-    mask = np.zeros(6, dtype=bool)
-    if swing is not None:
-        for name in swing.targets:
-            if name in _JOINT_INDEX:
-                mask[_JOINT_INDEX[name] // 3] = True
+    mask = swing_mask(swing.targets) if swing is not None else np.zeros(6, dtype=bool)
     return PostureState(q_cmd=np.array(command.position, dtype=float).reshape(6, 3),
                         swing_mask=mask)
-
-
-def _convert(key: str, msg: Any, js_positions: Any) -> Any:
-    """A core input sample from a decoded message, as ``posture_node`` builds it."""
-    if key == 'imu':
-        q = msg.orientation
-        try:
-            roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
-        except ValueError:
-            return None
-        return ImuAttitude(_stamp_s(msg), roll, pitch)
-    if key == 'joint_states':
-        for name, pos in zip(msg.name, msg.position, strict=False):
-            k = _JOINT_INDEX.get(name)
-            if k is not None:
-                js_positions[k] = pos
-        if not np.all(np.isfinite(js_positions)):
-            return None
-        return JointSample(_stamp_s(msg), js_positions.reshape(6, 3).copy())
-    if key == 'swing_targets':
-        return SwingTargets(_stamp_s(msg), dict(zip(msg.name, (float(p) for p in msg.position),
-                                                    strict=False)))
-    if key == 'body_twist':
-        lin, ang = msg.twist.linear, msg.twist.angular
-        return BodyTwist(_stamp_s(msg), np.array([lin.x, lin.y, lin.z]),
-                         np.array([ang.x, ang.y, ang.z]))
-    o = msg.pose.orientation
-    try:
-        roll, pitch = quat_to_roll_pitch(o.x, o.y, o.z, o.w)
-    except ValueError:
-        return None
-    return BodyPoseRef(_stamp_s(msg), float(msg.pose.position.z), roll, pitch)

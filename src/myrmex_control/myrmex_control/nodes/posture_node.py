@@ -36,23 +36,17 @@ from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
+from myrmex_control import posture_io
 from myrmex_control.posture import (
     INPUT_KEYS,
     JOINT_NAMES,
-    BodyPoseRef,
-    BodyTwist,
-    ImuAttitude,
-    JointSample,
     PostureCore,
     PostureInputs,
     PostureState,
-    SwingTargets,
-    quat_to_roll_pitch,
 )
 from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_kinematics.params import ParameterConfigError
 
-_JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
 #: History of the ``imu/data`` subscription (sensor-data profile otherwise): 1 s at 200 Hz,
 #: so that a descheduled process handles every sample late instead of dropping ticks.
 IMU_DEPTH = 200
@@ -63,14 +57,6 @@ def _f64(values: Any) -> array:
     out = array('d')
     out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
     return out
-
-
-def _stamp_s(header: Any) -> float:
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
-
-
-def _stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
 class PostureControllerNode(Node):
@@ -88,8 +74,8 @@ class PostureControllerNode(Node):
         self._js_positions = np.full(18, math.nan)
         self._ticks = 0
         self._last_status_log = ''
-        self._pending: Any = None
-        self._names = list(JOINT_NAMES)  # (tick time, wall deadline) of a tick waiting for inputs
+        self._pending: Any = None  # (tick time, wall deadline) of a tick waiting for inputs
+        self._names = list(JOINT_NAMES)
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_cmd = self.create_publisher(JointState, 'joint_commands', reliable)
@@ -127,53 +113,41 @@ class PostureControllerNode(Node):
     # -- inputs
 
     def _on_imu(self, msg: Imu) -> None:
-        q = msg.orientation
-        try:
-            roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
-        except ValueError:
+        sample = posture_io.imu_attitude(msg)
+        if sample is None:
             self.get_logger().warning('imu/data with a zero quaternion ignored',
                                       throttle_duration_sec=5.0)
             return
-        self._latest['imu'] = ImuAttitude(_stamp_s(msg.header), roll, pitch)
-        self._stamps_ns['imu'] = _stamp_ns(msg.header)
+        self._latest['imu'] = sample
+        self._stamps_ns['imu'] = posture_io.stamp_ns(msg.header)
         if self._params['tick_source'] == 'imu':
             self._tick(self.get_clock().now())
         else:
             self._retry_pending()
 
     def _on_joint_states(self, msg: JointState) -> None:
-        for name, pos in zip(msg.name, msg.position, strict=False):
-            k = _JOINT_INDEX.get(name)
-            if k is not None:
-                self._js_positions[k] = pos
-        if np.all(np.isfinite(self._js_positions)):
-            self._latest['joint_states'] = JointSample(
-                _stamp_s(msg.header), self._js_positions.reshape(6, 3).copy())
-            self._stamps_ns['joint_states'] = _stamp_ns(msg.header)
+        sample = posture_io.merge_joint_states(msg, self._js_positions)
+        if sample is not None:
+            self._latest['joint_states'] = sample
+            self._stamps_ns['joint_states'] = posture_io.stamp_ns(msg.header)
             self._retry_pending()
 
     def _on_swing(self, msg: JointState) -> None:
-        targets = dict(zip(msg.name, (float(p) for p in msg.position), strict=False))
-        self._latest['swing_targets'] = SwingTargets(_stamp_s(msg.header), targets)
-        self._stamps_ns['swing_targets'] = _stamp_ns(msg.header)
+        self._latest['swing_targets'] = posture_io.swing_targets(msg)
+        self._stamps_ns['swing_targets'] = posture_io.stamp_ns(msg.header)
 
     def _on_twist(self, msg: TwistStamped) -> None:
-        lin, ang = msg.twist.linear, msg.twist.angular
-        self._latest['body_twist'] = BodyTwist(
-            _stamp_s(msg.header), np.array([lin.x, lin.y, lin.z]), np.array([ang.x, ang.y, ang.z]))
-        self._stamps_ns['body_twist'] = _stamp_ns(msg.header)
+        self._latest['body_twist'] = posture_io.body_twist(msg)
+        self._stamps_ns['body_twist'] = posture_io.stamp_ns(msg.header)
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        o = msg.pose.orientation
-        try:
-            roll, pitch = quat_to_roll_pitch(o.x, o.y, o.z, o.w)
-        except ValueError:
+        sample = posture_io.body_pose(msg)
+        if sample is None:
             self.get_logger().warning('body_pose with a zero quaternion ignored',
                                       throttle_duration_sec=5.0)
             return
-        self._latest['body_pose'] = BodyPoseRef(_stamp_s(msg.header), float(msg.pose.position.z),
-                                                roll, pitch)
-        self._stamps_ns['body_pose'] = _stamp_ns(msg.header)
+        self._latest['body_pose'] = sample
+        self._stamps_ns['body_pose'] = posture_io.stamp_ns(msg.header)
 
     # -- the tick
 

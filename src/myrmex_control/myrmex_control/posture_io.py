@@ -1,0 +1,121 @@
+"""Posture-controller inputs from ROS messages, shared by the node and the bag re-run.
+
+The node's callbacks and ``myrmex_bag rerun`` turn the same messages into the same core
+inputs through these functions, so a re-run reproduces a live tick exactly. The messages
+are taken by duck typing (any object with the fields of the standard message), so this
+module imports no ROS package.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .posture import (
+    JOINT_NAMES,
+    BodyPoseRef,
+    BodyTwist,
+    ImuAttitude,
+    JointSample,
+    SwingTargets,
+    quat_to_roll_pitch,
+)
+
+__all__ = [
+    'JOINT_INDEX',
+    'body_pose',
+    'body_twist',
+    'imu_attitude',
+    'input_from_msg',
+    'merge_joint_states',
+    'stamp_ns',
+    'stamp_s',
+    'swing_mask',
+    'swing_targets',
+]
+
+#: Position of each joint name in the (18,) joint vector.
+JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
+
+
+def stamp_s(header: Any) -> float:
+    """A std_msgs/Header's stamp in seconds."""
+    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+
+
+def stamp_ns(header: Any) -> int:
+    """A std_msgs/Header's stamp in nanoseconds."""
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def imu_attitude(msg: Any) -> ImuAttitude | None:
+    """Roll and pitch (rad) of a sensor_msgs/Imu orientation; ``None`` for a zero quaternion."""
+    q = msg.orientation
+    try:
+        roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
+    except ValueError:
+        return None
+    return ImuAttitude(stamp_s(msg.header), roll, pitch)
+
+
+def merge_joint_states(msg: Any, positions: NDArray[np.float64]) -> JointSample | None:
+    """Merge a sensor_msgs/JointState into ``positions`` (18,) rad, in place.
+
+    A message may carry some joints only (the servo bus publishes those that answered);
+    the sample exists once every joint has a finite value. Unknown names are ignored.
+    """
+    for name, pos in zip(msg.name, msg.position, strict=False):
+        k = JOINT_INDEX.get(name)
+        if k is not None:
+            positions[k] = pos
+    if not np.all(np.isfinite(positions)):
+        return None
+    return JointSample(stamp_s(msg.header), positions.reshape(6, 3).copy())
+
+
+def swing_targets(msg: Any) -> SwingTargets:
+    """The swing targets (rad, by joint name) of a sensor_msgs/JointState."""
+    return SwingTargets(stamp_s(msg.header),
+                        dict(zip(msg.name, (float(p) for p in msg.position), strict=False)))
+
+
+def body_twist(msg: Any) -> BodyTwist:
+    """The body twist (m/s, rad/s, base_link) of a geometry_msgs/TwistStamped."""
+    lin, ang = msg.twist.linear, msg.twist.angular
+    return BodyTwist(stamp_s(msg.header), np.array([lin.x, lin.y, lin.z]),
+                     np.array([ang.x, ang.y, ang.z]))
+
+
+def body_pose(msg: Any) -> BodyPoseRef | None:
+    """Height (m) and roll, pitch (rad) of a geometry_msgs/PoseStamped; ``None`` if degenerate."""
+    o = msg.pose.orientation
+    try:
+        roll, pitch = quat_to_roll_pitch(o.x, o.y, o.z, o.w)
+    except ValueError:
+        return None
+    return BodyPoseRef(stamp_s(msg.header), float(msg.pose.position.z), roll, pitch)
+
+
+def input_from_msg(key: str, msg: Any, positions: NDArray[np.float64]) -> Any:
+    """The core input for input ``key`` (one of ``posture.INPUT_KEYS``) from its message."""
+    if key == 'imu':
+        return imu_attitude(msg)
+    if key == 'joint_states':
+        return merge_joint_states(msg, positions)
+    if key == 'swing_targets':
+        return swing_targets(msg)
+    if key == 'body_twist':
+        return body_twist(msg)
+    return body_pose(msg)
+
+
+def swing_mask(names: Any) -> NDArray[np.bool_]:
+    """(6,) legs in swing: those with at least one joint among ``names``."""
+    mask = np.zeros(6, dtype=bool)
+    for name in names:
+        k = JOINT_INDEX.get(name)
+        if k is not None:
+            mask[k // 3] = True
+    return mask
