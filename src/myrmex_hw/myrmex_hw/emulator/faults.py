@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
+from collections.abc import Sequence
 from dataclasses import dataclass
 import random
+import signal
+import sys
+import threading
+from typing import Any
 
-__all__ = ['FAULT_KINDS', 'Fault', 'parse_fault']
+__all__ = ['FAULT_KINDS', 'Fault', 'parse_fault', 'serve_until_signalled']
 
 FAULT_KINDS = ('drop', 'corrupt', 'delay', 'silent', 'vanish')
 
@@ -67,3 +73,28 @@ def parse_fault(text: str) -> Fault:
             msg = f'fault {text!r}: unknown key {key!r}'
             raise ValueError(msg)
     return Fault(kind, **kwargs)  # type: ignore[arg-type]
+
+
+def serve_until_signalled(emulator: Any, fault_texts: Sequence[str],
+                          parser: argparse.ArgumentParser) -> int:
+    """Run an emulator from its command line until SIGINT or SIGTERM; return the exit code.
+
+    Injects the ``--fault`` options (a bad one is a usage error), starts the emulator,
+    prints the pty path it serves on standard output and stops it on a signal.
+    """
+    try:
+        for text in fault_texts:
+            emulator.inject(parse_fault(text))
+    except ValueError as exc:
+        emulator.stop()
+        parser.error(str(exc))
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    signal.signal(signal.SIGINT, lambda *_: done.set())
+    emulator.start()
+    sys.stdout.write(emulator.path + '\n')
+    sys.stdout.flush()
+    while not done.wait(0.5):
+        pass
+    emulator.stop()
+    return 0

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 import math
 import os
 import random
-import signal
 import sys
 import threading
 import time
@@ -26,7 +25,7 @@ import time
 import numpy as np
 
 from myrmex_hw import imu_protocol as proto
-from myrmex_hw.emulator.faults import Fault, parse_fault
+from myrmex_hw.emulator.faults import Fault, serve_until_signalled
 from myrmex_hw.emulator.pty_link import PtyLink
 
 __all__ = ['ImuEmulator', 'main']
@@ -167,22 +166,7 @@ def main(args: Sequence[str] | None = None) -> int:
     opts = parser.parse_args(argv)
     emulator = ImuEmulator(opts.link, rate=opts.rate, roll=math.radians(opts.roll),
                            pitch=math.radians(opts.pitch), seed=opts.seed)
-    try:
-        for text in opts.fault:
-            emulator.inject(parse_fault(text))
-    except ValueError as exc:
-        emulator.stop()
-        parser.error(str(exc))
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    signal.signal(signal.SIGINT, lambda *_: done.set())
-    emulator.start()
-    sys.stdout.write(emulator.path + '\n')
-    sys.stdout.flush()
-    while not done.wait(0.5):
-        pass
-    emulator.stop()
-    return 0
+    return serve_until_signalled(emulator, opts.fault, parser)
 
 
 if __name__ == '__main__':

@@ -24,7 +24,6 @@ import ctypes
 import os
 import random
 import select
-import signal
 import struct
 import sys
 import threading
@@ -32,7 +31,7 @@ import time
 
 from myrmex_hw import dynamixel as dxl
 from myrmex_hw import hmi
-from myrmex_hw.emulator.faults import Fault, parse_fault
+from myrmex_hw.emulator.faults import Fault, serve_until_signalled
 from myrmex_hw.emulator.pty_link import PtyLink
 from myrmex_hw.errors import DynamixelProtocolError
 
@@ -493,22 +492,7 @@ def main(args: Sequence[str] | None = None) -> int:
     emulator = ServoEmulator(opts.protocol, _ids(opts.ids), baudrate=opts.baud, echo=echo,
                              link=opts.link, max_speed_dps=opts.max_speed,
                              return_delay=opts.return_delay, seed=opts.seed)
-    try:
-        for text in opts.fault:
-            emulator.inject(parse_fault(text))
-    except ValueError as exc:
-        emulator.stop()
-        parser.error(str(exc))
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    signal.signal(signal.SIGINT, lambda *_: done.set())
-    emulator.start()
-    sys.stdout.write(emulator.path + '\n')
-    sys.stdout.flush()
-    while not done.wait(0.5):
-        pass
-    emulator.stop()
-    return 0
+    return serve_until_signalled(emulator, opts.fault, parser)
 
 
 if __name__ == '__main__':
