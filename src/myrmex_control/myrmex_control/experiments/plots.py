@@ -38,6 +38,16 @@ def _finish(fig: Any, path: Path, title: str) -> None:
     _plt().close(fig)
 
 
+def _label_attitude_axes(a1: Any, a2: Any) -> None:
+    """Axis labels, grid and legend of the pitch (top) and roll (bottom) panels."""
+    a1.set_ylabel(r'$\alpha_{pitch}$ [deg]')
+    a2.set_ylabel(r'$\beta_{roll}$ [deg]')
+    a2.set_xlabel('time [s]')
+    for a in (a1, a2):
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+
+
 def plot_walk(path: Path, title: str, recs: Mapping[str, Recording],
               t0: Mapping[str, float]) -> None:
     """Fig. 14 (E)/(F) style: pitch and roll with and without posture control."""
@@ -46,12 +56,7 @@ def plot_walk(path: Path, title: str, recs: Mapping[str, Recording],
     styles = {'control': '-', 'no_control': '--'}
     for label, rec in recs.items():
         _attitude_axes(a1, a2, rec, t0[label], label.replace('_', ' '), styles.get(label, '-'))
-    a1.set_ylabel(r'$\alpha_{pitch}$ [deg]')
-    a2.set_ylabel(r'$\beta_{roll}$ [deg]')
-    a2.set_xlabel('time [s]')
-    for a in (a1, a2):
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
+    _label_attitude_axes(a1, a2)
     _finish(fig, path, title)
 
 
@@ -64,12 +69,7 @@ def plot_reference(path: Path, title: str, rec: Recording, t0: float) -> None:
     if len(t_ref):
         a1.plot(t_ref - t0, np.degrees(ref[:, 2]), 'k--', lw=1.0, label='reference')
         a2.plot(t_ref - t0, np.degrees(ref[:, 1]), 'k--', lw=1.0, label='reference')
-    a1.set_ylabel(r'$\alpha$ (pitch) [deg]')
-    a2.set_ylabel(r'$\beta$ (roll) [deg]')
-    a2.set_xlabel('time [s]')
-    for a in (a1, a2):
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
+    _label_attitude_axes(a1, a2)
     _finish(fig, path, title)
 
 
@@ -88,12 +88,7 @@ def plot_disturbance(path: Path, title: str, rec: Recording, t0: float,
         for a in (a1, a2):
             a.axvline(t_e - t0, color='g', lw=0.8)
         a1.text(t_e - t0, a1.get_ylim()[1], label, color='g', fontsize=7, va='top')
-    a1.set_ylabel(r'$\alpha$ (pitch) [deg]')
-    a2.set_ylabel(r'$\beta$ (roll) [deg]')
-    a2.set_xlabel('time [s]')
-    for a in (a1, a2):
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
+    _label_attitude_axes(a1, a2)
     _finish(fig, path, title)
 
 
