@@ -18,7 +18,6 @@ Missed ticks are IMU samples for which no ``joint_commands`` arrived.
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 import subprocess
 import sys
@@ -221,13 +220,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--rate', type=float, default=200.0)
-    parser.add_argument('--domain-id', type=int,
-                        default=int(os.environ.get('ROS_DOMAIN_ID', '57')))
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID (default: one reserved as the tests do)')
     parser.add_argument('--relay', nargs=3, metavar=('SRC', 'DST', 'TYPE'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.relay:
         return relay_main(*args.relay)
-    return bench(args.seconds, args.rate, args.domain_id)
+    if args.domain_id is not None:
+        return bench(args.seconds, args.rate, args.domain_id)
+    from myrmex_control.bringup.env import reserve_domain
+
+    with reserve_domain() as domain:
+        return bench(args.seconds, args.rate, domain)
 
 
 if __name__ == '__main__':

@@ -12,40 +12,17 @@ nothing.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import os
 from pathlib import Path
 import subprocess
 import sys
-import tempfile
 import time
 from typing import Any
 
+from myrmex_control.bringup.env import node_env, reserve_domain
+
 REPO = Path(__file__).resolve().parents[1]
 OUT = sys.stdout
-DOMAINS = range(10, 20)
-
-
-@contextlib.contextmanager
-def _domain() -> Any:
-    lock_dir = Path(tempfile.gettempdir()) / f'myrmex-domains-{os.getuid()}'
-    lock_dir.mkdir(exist_ok=True)
-    for domain in DOMAINS:
-        handle = (lock_dir / f'{domain}.lock').open('w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        try:
-            yield domain
-        finally:
-            handle.close()
-        return
-    raise RuntimeError('no free ROS domain in 10..19')
-
-
 def _cpu_seconds(pid: int) -> float:
     """User + system CPU time of process ``pid``, s (Linux /proc)."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -165,8 +142,8 @@ def bench_node(seconds: float, lockstep: bool) -> None:
     from myrmex_sim.robot import load_robot_info
 
     exe = REPO / 'ros2_ws' / 'install' / 'myrmex_sim' / 'lib' / 'myrmex_sim' / 'sim'
-    with _domain() as domain:
-        env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    with reserve_domain() as domain:
+        env = node_env(domain)
         args = [str(exe), '--ros-args', '-p', f'lockstep:={str(lockstep).lower()}',
                 '-p', 'lockstep_period:=0.075', '-p', 'lockstep_timeout:=5.0']
         proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
@@ -280,9 +257,10 @@ def bench_node_breakdown(seconds: float) -> None:
                     acc['publishes'] += 1
         return wrapper
 
-    with _domain() as domain:
+    with reserve_domain() as domain:
         sub = subprocess.Popen([sys.executable, '-c', _SUBSCRIBER, str(domain)],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                               env=node_env(domain), stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
         node = SimNode(context=context)
