@@ -18,6 +18,7 @@ from myrmex_control.gait import (
     GaitMode,
     GaitPlanner,
     VelocityCommand,
+    ground_plane,
     leg_windows,
     swing_mask,
 )
@@ -103,11 +104,18 @@ class Plant:
     Also integrates the body pose in the world from the twist, and records every tick.
     """
 
-    def __init__(self, planner: GaitPlanner) -> None:
+    def __init__(self, planner: GaitPlanner, slope: float = 0.0) -> None:
         self.planner = planner
+        # The ground rises at ``slope`` (dz/dx) ahead; the body climbs with it at constant
+        # height, so in base_link the ground is the fixed plane z = GROUND_Z + slope * x.
+        self.slope = slope
         self.feet = MODEL.p_base_foot_stand.copy()
+        self.feet[:, 2] = self.ground(self.feet)
         self.x = self.y = self.yaw = 0.0
         self.log: list[dict] = []
+
+    def ground(self, p):
+        return GROUND_Z + self.slope * p[..., 0]
 
     def run(self, t0: float, duration: float, cmd=None, dt: float = 0.01,
             stamp_with_tick: bool = True):
@@ -120,13 +128,17 @@ class Plant:
             q = ik(MODEL, self.feet).q
             swing, twist = self.planner.step(t, c, q)
             v, w = twist.linear, twist.angular
+            below = np.full(6, np.nan)
             for i in range(6):
                 if swing.mask[i]:
                     qi = np.where(np.arange(6)[:, None] == i, swing.position, MODEL.q_stand)
                     self.feet[i] = fk(MODEL, qi)[i]
-                    self.feet[i, 2] = max(self.feet[i, 2], GROUND_Z)  # the ground stops it
+                    below[i] = self.ground(self.feet[i]) - self.feet[i, 2]
+                    # the ground stops it
+                    self.feet[i, 2] = max(self.feet[i, 2], self.ground(self.feet[i]))
                 else:
                     self.feet[i] = self.feet[i] - (v + np.cross(w, self.feet[i])) * dt
+                    self.feet[i, 2] -= self.slope * v[0] * dt  # the body climbs
             c_, s_ = math.cos(self.yaw), math.sin(self.yaw)
             self.x += (c_ * v[0] - s_ * v[1]) * dt
             self.y += (s_ * v[0] + c_ * v[1]) * dt
@@ -134,6 +146,7 @@ class Plant:
             self.log.append({'t': t, 'mask': swing.mask.copy(), 'mode': self.planner.mode,
                              'twist': np.r_[v[:2], w[2]], 'feet': self.feet.copy(),
                              'vel': swing.velocity.copy(), 'pos': swing.position.copy(),
+                             'below': below,
                              'messages': self.planner.status.messages})
         return t0 + n * dt
 
@@ -161,6 +174,37 @@ def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta)
     assert offset[:150].max() < 0.5 * stride + 1e-3  # the first cycle too
     # every foot lands on the ground, touchdown_depth below it (the plant stops it there)
     np.testing.assert_allclose(feet[-1, :, 2], GROUND_Z, atol=1e-9)
+
+
+@pytest.mark.parametrize('reference', ['stance_plane', 'lift_off'])
+def test_on_a_gradient_the_swing_aims_at_the_plane_of_the_stance_feet(reference):
+    slope = math.tan(math.radians(10.0))
+    cfg = GaitConfig(touchdown_reference=reference)
+    plant = Plant(GaitPlanner(MODEL, cfg), slope=slope)
+    plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
+    masks = np.array([r['mask'] for r in plant.log])
+    below = np.array([r['below'] for r in plant.log])
+    ends = [(k, leg) for leg in range(6)
+            for k in np.flatnonzero(masks[:-1, leg] & ~masks[1:, leg])]
+    assert len(ends) >= 12
+    # How far the last target of each swing lies below the ground (m).
+    depth = np.array([below[k, leg] for k, leg in ends])
+    if reference == 'stance_plane':
+        np.testing.assert_allclose(depth, cfg.touchdown_depth, atol=2e-4)
+    else:  # aimed at the lift-off height: the slope stops the foot a stride's rise early
+        stride = 0.06 * cfg.duty_factor * cfg.cycle_time
+        assert np.median(depth) > cfg.touchdown_depth + 0.9 * slope * stride
+
+
+def test_ground_plane_fit_and_its_degenerate_cases():
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-0.2, 0.2, (6, 2))
+    z = 0.01 - 0.2 * xy[:, 0] + 0.1 * xy[:, 1]
+    a, b, c = ground_plane(np.column_stack([xy, z]))
+    assert (a, b, c) == pytest.approx((0.01, -0.2, 0.1), abs=1e-12)
+    assert ground_plane(np.zeros((2, 3))) is None
+    line = np.column_stack([np.linspace(-0.2, 0.2, 4), np.zeros(4), np.zeros(4)])
+    assert ground_plane(line) is None
 
 
 @pytest.mark.parametrize('gait', ['ripple', 'wave'])

@@ -15,7 +15,8 @@ gait_planner:
     cmd_timeout: 0.5                 # s
     joint_states_timeout: 0.2        # s
     settle_tolerance: 0.006          # m
-    touchdown_depth: 0.001           # m, AEP below the lift-off height
+    touchdown_depth: 0.001           # m, AEP below its reference height
+    touchdown_reference: lift_off      # lift_off | stance_plane
     knots: 9
     rate: 50.0                       # Hz
     diagnostics_period: 1.0          # s

@@ -32,8 +32,13 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twi
    its AEP is where the foot must touch down so that, carried back by the expected body
    twist ``xi`` for one stance ``T_sp``, it passes its neutral point (the model's
    ``p_base_foot_stand``) at mid-stance: ``AEP_xy = exp(+xi T_sp / 2) neutral_xy`` (exact
-   planar rigid motion, so turning and sideways walking work),
-   ``AEP_z = PEP_z - touchdown_depth``.
+   planar rigid motion, so turning and sideways walking work). Its height
+   (``touchdown_reference``): ``lift_off`` (default) gives ``AEP_z = PEP_z -
+   touchdown_depth``; ``stance_plane`` puts it ``touchdown_depth`` below the plane fitted by
+   least squares through the measured feet on the ground at that tick (every leg not in the
+   air, this one at its PEP), evaluated at ``AEP_xy``, so that on a gradient the foot is
+   aimed at the slope the other feet stand on, from the encoders alone (with fewer than
+   three feet on the ground, or collinear ones, it falls back to ``lift_off``).
    The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
    that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
    leg stays in stance (more support is always safe) and the failure is reported.
@@ -105,7 +110,9 @@ __all__ = [
     'GaitPlanner',
     'GaitStatus',
     'SwingTargets',
+    'TOUCHDOWN_REFERENCES',
     'VelocityCommand',
+    'ground_plane',
     'leg_windows',
     'swing_mask',
 ]
@@ -114,6 +121,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 GAITS = ('tripod', 'ripple', 'wave')
+TOUCHDOWN_REFERENCES = ('lift_off', 'stance_plane')
 
 #: Phase offset of each leg 1..6 (index 0..5), in cycles.
 PATTERNS: Mapping[str, tuple[float, ...]] = {
@@ -193,9 +201,13 @@ class GaitConfig:
         settle_tolerance: a foot this close to its neutral point (horizontally) needs no
             re-centring step when stopping, m.
         knots: samples of the swing curve solved by the IK (the paper's n_s).
-        touchdown_depth: the AEP lies this far below the lift-off height, so that the ground
+        touchdown_depth: the AEP lies this far below its reference height, so that the ground
             stops and loads the foot at the end of its swing instead of the foot arriving
             unloaded (servo lag, a foot a millimetre high), m.
+        touchdown_reference: the AEP's reference height, one of
+            :data:`TOUCHDOWN_REFERENCES`: ``lift_off`` (the PEP's height) or
+            ``stance_plane`` (the plane of the measured feet on the ground at lift-off, at
+            ``AEP_xy``).
         deadband_speed: commands below this speed count as zero, m/s.
         deadband_yaw: yaw rates below this count as zero, rad/s.
         max_step_dt: longest time step integrated at once (a stalled clock), s.
@@ -215,6 +227,7 @@ class GaitConfig:
     settle_tolerance: float = 0.006
     knots: int = 9
     touchdown_depth: float = 0.001
+    touchdown_reference: str = 'lift_off'
     deadband_speed: float = 1e-3
     deadband_yaw: float = 1e-3
     max_step_dt: float = 0.1
@@ -239,6 +252,9 @@ class GaitConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')
+        if self.touchdown_reference not in TOUCHDOWN_REFERENCES:
+            errors.append(f'touchdown_reference: {self.touchdown_reference!r} is not one of '
+                          f'{", ".join(TOUCHDOWN_REFERENCES)}')
         if self.knots < 3:
             errors.append(f'knots: at least 3, got {self.knots}')
         if errors:
@@ -367,6 +383,23 @@ def _planar_flow(p_xy: FloatArray, v: FloatArray, wz: float, time: float) -> Flo
     ty = (b * v[0] + a * v[1]) * time
     R = np.array([[c, -s], [s, c]])
     return np.asarray(p_xy @ R.T + np.array([tx, ty]))
+
+
+def ground_plane(points: ArrayLike) -> tuple[float, float, float] | None:
+    """Least-squares plane ``z = a + b x + c y`` through foot points ``(n, 3)`` m.
+
+    Returns ``(a, b, c)`` (m, and slopes dz/dx, dz/dy), or ``None`` for fewer than three
+    points or points whose horizontal positions are (nearly) collinear.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) < 3:
+        return None
+    A = np.column_stack([np.ones(len(p)), p[:, 0], p[:, 1]])
+    sv = np.linalg.svd(A[:, 1:] - A[:, 1:].mean(axis=0), compute_uv=False)
+    if sv[-1] < 1e-3 * max(float(sv[0]), 1e-12) or sv[-1] < 1e-4:
+        return None
+    coef = np.linalg.lstsq(A, p[:, 2], rcond=None)[0]
+    return float(coef[0]), float(coef[1]), float(coef[2])
 
 
 class GaitPlanner:
@@ -555,6 +588,8 @@ class GaitPlanner:
             t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
             p_meas: FloatArray | None = None
             measured = False
+            # Feet on the ground this tick: legs not in the air (landing or about to lift).
+            grounded = np.array([self._swings[j] is None or not window[j] for j in range(6)])
             for i in range(6):
                 if not window[i]:
                     self._window_used[i] = False
@@ -575,7 +610,8 @@ class GaitPlanner:
                             np.isfinite(p_meas[i])) else self._p_pred[i]
                         if self.mode is GaitMode.STOPPING:
                             self._recentred[i] += 1
-                        swing, note = self._plan(i, pep, expected)
+                        swing, note = self._plan(i, pep, expected,
+                                                 self._ground(p_meas, grounded))
                         if note:
                             messages.append(note)
                         if swing is not None:
@@ -640,6 +676,13 @@ class GaitPlanner:
         p[~np.all(np.isfinite(q_meas), axis=1)] = np.nan
         return p
 
+    def _ground(self, p_meas: FloatArray | None,
+                grounded: BoolArray) -> tuple[float, float, float] | None:
+        if self._active.touchdown_reference != 'stance_plane' or p_meas is None:
+            return None
+        ok = grounded & np.all(np.isfinite(p_meas), axis=1)
+        return ground_plane(p_meas[ok])
+
     def aep(self, leg: int, expected: ArrayLike, z: float) -> FloatArray:
         """Touchdown point ``(3,)`` m of ``leg`` for an expected twist ``(vx, vy, wz)``."""
         cfg = self._active
@@ -648,12 +691,16 @@ class GaitPlanner:
         xy = _planar_flow(self.neutral[leg, :2][None, :], e[:2], float(e[2]), 0.5 * t_sp)[0]
         return np.array([xy[0], xy[1], z])
 
-    def _plan(self, leg: int, pep: FloatArray,
-              expected: FloatArray) -> tuple[_Swing | None, str]:
-        """Plan the swing of ``leg`` from ``pep`` to ``touchdown_depth`` below the lift-off
-        height; shortened or lowered if unsolvable."""
+    def _plan(self, leg: int, pep: FloatArray, expected: FloatArray,
+              plane: tuple[float, float, float] | None = None) -> tuple[_Swing | None, str]:
+        """Plan the swing of ``leg`` from ``pep`` to ``touchdown_depth`` below the ground
+        ``plane`` (``z = a + b x + c y`` in base_link; the lift-off height if ``None``);
+        shortened or lowered if unsolvable."""
         cfg = self._active
-        aep = self.aep(leg, expected, float(pep[2]) - cfg.touchdown_depth)
+        aep = self.aep(leg, expected, float(pep[2]))
+        if plane is not None:
+            aep[2] = plane[0] + plane[1] * aep[0] + plane[2] * aep[1]
+        aep[2] -= cfg.touchdown_depth
         attempts = [(f, 1.0) for f in (1.0, 0.5, 0.25, 0.0)] + [(0.0, 0.5), (0.0, 0.25)]
         for fraction, lift in attempts:
             target = pep + fraction * (aep - pep)

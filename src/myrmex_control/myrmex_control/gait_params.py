@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, GaitConfig
+from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, TOUCHDOWN_REFERENCES, GaitConfig
 from myrmex_kinematics.params import ParamSpec, ParamTable
 
 __all__ = ['TABLE', 'config_from_params']
@@ -42,8 +42,12 @@ TABLE = ParamTable([
               "lift-off points (the planner's own estimate is used) (s)", (0.01, 10.0)),
     ParamSpec('settle_tolerance', 0.006, 'when stopping, a foot this close to its neutral '
               'point (horizontally) is not re-placed (m)', (0.001, 0.05)),
-    ParamSpec('touchdown_depth', 0.001, 'the swing ends this far below its lift-off height, '
-              'so that the ground stops and loads the foot (m)', (0.0, 0.02)),
+    ParamSpec('touchdown_depth', 0.001, 'the swing ends this far below its reference height '
+              '(touchdown_reference), so that the ground stops and loads the foot (m)',
+              (0.0, 0.02)),
+    ParamSpec('touchdown_reference', 'lift_off', "height the swing aims at: lift_off (the "
+              "foot's own lift-off height) or stance_plane (the plane of the measured feet on "
+              'the ground at lift-off)', choices=TOUCHDOWN_REFERENCES),
     ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
               (3, 50)),
     ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
@@ -70,4 +74,5 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         settle_tolerance=float(values['settle_tolerance']),
         knots=int(values['knots']),
         touchdown_depth=float(values['touchdown_depth']),
+        touchdown_reference=str(values['touchdown_reference']),
     )
