@@ -129,6 +129,21 @@ def _lifted_angles(lift: float = 0.06, tuck: float = 0.0) -> dict[str, float]:
     return {name: float(v) for name, v in zip(JOINT_NAMES, q, strict=True)}
 
 
+def _walk_start(exp: Experiment, run: Run, rec: Any) -> float:
+    """Sim time (s) the run's schedule starts after its settle time (0 for the rigs).
+
+    The driver records when its schedule started (``start``); recordings from before it
+    did start at their first ground-truth sample.
+    """
+    if exp.kind in ('platform', 'blocks'):
+        return 0.0
+    for name in ('start', 'gt'):
+        t, _ = rec.series(name)
+        if len(t):
+            return float(t[0]) + run.settle
+    return 0.0
+
+
 def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespace: str,
                    bag: bool, period: float | None, analyse_only: bool = False,
                    truth_attitude: bool = False) -> dict[str, Any]:
@@ -147,9 +162,7 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         if analyse_only:
             rec = Recording.load(out / f'{run.label}.npz')
             recordings[run.label] = rec
-            t_gt, _ = rec.series('gt')
-            t0[run.label] = (float(t_gt[0]) + run.settle
-                             if exp.kind not in ('platform', 'blocks') and len(t_gt) else 0.0)
+            t0[run.label] = _walk_start(exp, run, rec)
             continue
         overrides = {k: dict(v) for k, v in run.overrides.items()}
         if period is not None:
@@ -174,11 +187,7 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         rec = result.recording
         rec.save(out / f'{run.label}.npz')
         recordings[run.label] = rec
-        t_start = 0.0
-        t_gt, _ = rec.series('gt')
-        if exp.kind not in ('platform', 'blocks') and len(t_gt):
-            t_start = float(t_gt[0]) + run.settle
-        t0[run.label] = t_start
+        t0[run.label] = _walk_start(exp, run, rec)
         runs_info[run.label] = {'wall_s': round(result.wall, 1),
                                 'sim_s': round(result.sim_time, 2),
                                 'real_time_factor': round(result.sim_time / result.wall, 2)}

@@ -70,8 +70,25 @@ class ExperimentDriver(Node):
     # -- time
 
     def elapsed(self) -> float:
-        """Sim time (s) since the driver's first tick, 0 before it."""
+        """Sim time (s) since the schedule started, 0 before it."""
         return 0.0 if self.t0 is None else self.now_s - self.t0
+
+    def waiting_for(self, sp: Setpoint) -> list[str]:
+        """What the graph still lacks before ``sp`` can take effect (empty: connected).
+
+        Every topic ``sp`` publishes needs a subscriber, and the simulator's ground truth and
+        the controller's joint commands must have arrived: without this the schedule's time
+        would run while DDS discovery, which takes seconds on a loaded machine, still drops
+        its first commands.
+        """
+        missing = [topic for topic, value, pub in (
+            ('cmd_vel', sp.cmd_vel, self._pub_cmd_vel),
+            ('body_pose', sp.body_pose, self._pub_pose),
+            ('gait/swing_targets', sp.swing_targets, self._pub_swing),
+            ('gait/body_twist', sp.body_twist, self._pub_twist),
+        ) if value is not None and pub.get_subscription_count() == 0]
+        missing += [name for name in ('gt', 'cmd') if self.rec.count(name) == 0]
+        return missing
 
     def _on_timer(self) -> None:
         now = self.get_clock().now()
@@ -79,9 +96,16 @@ class ExperimentDriver(Node):
         if self.now_s <= 0.0:
             return
         if self.t0 is None:
+            sp0 = self._schedule(0.0)
+            if self.waiting_for(sp0):
+                self._publish(sp0, now)  # the schedule's start holds until it can act
+                return
             self.t0 = self.now_s
-        t = self.now_s - self.t0
-        sp = self._schedule(t)
+            self.rec.add('start', self.now_s, [self.now_s])
+        sp = self._schedule(self.now_s - self.t0)
+        self._publish(sp, now)
+
+    def _publish(self, sp: Setpoint, now: Any) -> None:
         stamp = now.to_msg()
         if sp.cmd_vel is not None:
             msg = Twist()
