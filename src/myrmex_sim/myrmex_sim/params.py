@@ -48,8 +48,8 @@ SIM_PARAMS = ParamTable([
               read_only=True),
     ParamSpec('ground_truth_rate', 100, 'sim/ground_truth publish rate, Hz', _RATE,
               read_only=True),
-    ParamSpec('contacts_rate', 100, 'sim/foot_contacts publish rate, Hz', _RATE,
-              read_only=True),
+    ParamSpec('contacts_rate', 100, 'sim/foot_contacts publish rate, Hz (each sample is the mean '
+              'force over its period)', _RATE, read_only=True),
     ParamSpec('clock_rate', 100, '/clock publish rate, Hz (also at every lockstep stop)',
               _RATE, read_only=True),
     ParamSpec('scenario', 'flat', 'world to build', choices=SCENARIOS, read_only=True),

@@ -149,7 +149,8 @@ class ContactSample:
 
     Attributes:
         stamp_ns: simulated time, ns.
-        force: total normal force on each foot, legs 1..6, N, ``(6,)``.
+        force: total normal force on each foot, legs 1..6, N, ``(6,)``: the mean over the
+            last whole sample period (1/``contacts_rate``) up to ``stamp_ns``.
     """
 
     stamp_ns: int
@@ -190,6 +191,9 @@ class Simulator:
         self.dt = self.step_ns / NS_PER_S
         self.steps = 0
         self._every = {name: config.physics_rate // rate for name, rate in config.rates().items()}
+        self._foot_every = self._every['contacts_rate']
+        self._foot_sum = [0.0] * N_LEGS
+        self._foot_mean = np.zeros(N_LEGS)
         self._rng = np.random.default_rng(config.seed)
         spec = servo_spec(config.servo_voltage)
         self.servos = ServoBank(spec, robot.q_stand, robot.q_lower, robot.q_upper)
@@ -362,7 +366,11 @@ class Simulator:
         if self._rigs:
             self._drive_rigs(self.steps)
         self.world.step()
+        self.robot.add_foot_forces(self._foot_sum)
         self.steps += 1
+        if self.steps % self._foot_every == 0:
+            self._foot_mean = np.array(self._foot_sum) / self._foot_every
+            self._foot_sum = [0.0] * N_LEGS
 
     def advance(self, n: int) -> None:
         """Advance ``n`` physics steps."""
@@ -413,8 +421,18 @@ class Simulator:
         return self.imu_sensor.read(t, specific, angular, field)
 
     def contacts(self) -> ContactSample:
-        """Normal force on each foot now."""
-        return ContactSample(self.t_ns, self.robot.foot_forces())
+        """Normal force on each foot, the mean over the last whole sample period.
+
+        The sample periods are the intervals of 1/``contacts_rate`` between the publish
+        instants; a reading between two instants gives the last whole period's (zeros before
+        the first). A force sensor integrates over its sample period, as the accelerometer's
+        reading is the mean acceleration since the last one. The force of the last physics
+        step alone aliases impulsive events: when servos jerk the body, one stance foot can
+        carry nothing in one step and twice its share in the next, with the body still. The
+        mean is the contact impulse of the period over its length, so the six forces sum to
+        the weight plus the mass times the mean vertical acceleration.
+        """
+        return ContactSample(self.t_ns, self._foot_mean.copy())
 
     def platform_angles(self) -> tuple[float, float]:
         """Actual ``(pitch, roll)`` of the tilting platform, rad (zeros without one)."""

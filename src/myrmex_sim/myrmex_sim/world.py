@@ -303,13 +303,21 @@ class RobotBody:
         return BaseState(position, orientation, quat_to_matrix(orientation), linear, angular)
 
     def foot_forces(self) -> NDArray[np.float64]:
-        """Total normal contact force on each leg's tibia and foot links, N, ``(6,)``."""
-        forces = np.zeros(N_LEGS)
+        """Total normal contact force on each leg's tibia and foot links, N, ``(6,)``.
+
+        The forces the solver applied in the last step.
+        """
+        forces = [0.0] * N_LEGS
+        self.add_foot_forces(forces)
+        return np.array(forces)
+
+    def add_foot_forces(self, total: list[float]) -> None:
+        """Add :meth:`foot_forces` to ``total`` (N, legs 1..6), in place; cheap every step."""
+        leg_of = self._leg_of_link.get
         for c in pb.getContactPoints(bodyA=self.body, physicsClientId=self.client):
-            leg = self._leg_of_link.get(c[3])
+            leg = leg_of(c[3])
             if leg is not None:
-                forces[leg] += c[9]
-        return forces
+                total[leg] += c[9]
 
     def tip_positions(self) -> NDArray[np.float64]:
         """World positions of the six foot tips (``leg<i>_foot`` frames), m, ``(6, 3)``."""
