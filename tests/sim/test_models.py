@@ -230,14 +230,25 @@ def test_block_terrains_have_table2_dimensions(letter: str) -> None:
         grid[j, i] = b.top
         assert b.half_extents[0] == pytest.approx(s / 2) == b.half_extents[1]
     assert np.allclose(grid / row.dh, np.round(grid / row.dh))      # multiples of δh
-    if letter != 'B':          # B's tile borders are deliberate steps in any direction
-        assert np.abs(np.diff(grid, axis=1)).max() == pytest.approx(row.dh)
-        assert np.abs(np.diff(grid, axis=0)).max() == pytest.approx(row.dh)
+    # every step between neighbouring blocks is one δh
+    assert np.abs(np.diff(grid, axis=1)).max() == pytest.approx(row.dh)
+    assert np.abs(np.diff(grid, axis=0)).max() == pytest.approx(row.dh)
+    if letter == 'B':  # each 200 mm segment ascends or descends at alpha along x, beta across
+        per = round(0.2 / s)
+        u = np.arange(per) * s
+        slope_x = np.mean([abs(np.polyfit(u, grid[j, k * per:(k + 1) * per], 1)[0])
+                           for j in range(ny) for k in range(nx // per)])
+        slope_y = np.mean([abs(np.polyfit(u, grid[k * per:(k + 1) * per, i], 1)[0])
+                           for i in range(nx) for k in range(ny // per)])
+        assert math.degrees(math.atan(slope_x)) == pytest.approx(math.degrees(row.alpha), abs=1.5)
+        assert math.degrees(math.atan(slope_y)) == pytest.approx(math.degrees(row.beta), abs=1.5)
+        assert np.any(np.diff(grid, axis=1) > 0) and np.any(np.diff(grid, axis=1) < 0)
+        assert np.any(np.diff(grid, axis=0) > 0) and np.any(np.diff(grid, axis=0) < 0)
+        return
     # mean gradient along x over the rising half is alpha
     half = nx // 2
     slope_x = (grid[:, half - 1] - grid[:, 0]).mean() / ((half - 1) * s)
-    assert math.degrees(math.atan(slope_x)) == pytest.approx(
-        math.degrees(row.alpha), abs=1.5 if letter != 'B' else 90)
+    assert math.degrees(math.atan(slope_x)) == pytest.approx(math.degrees(row.alpha), abs=1.5)
 
 
 def test_terrain_d_has_ramp_gap_and_side_slope() -> None:

@@ -18,8 +18,9 @@ A (two gradients)
     a valley rising at ``β`` to both sides, so the legs on both sides are compressed.
 B (vertical steps in arbitrary directions)
     tiles of 200 mm × 200 mm, each a plane with gradient ``±α`` along x and ``±β``
-    across (signs drawn from the seed), quantised to ``δh`` steps; tile borders are
-    vertical steps in every direction.
+    across (whether each 200 mm segment ascends or descends is drawn from the seed, and
+    the surface is continuous, staying within two segments' rise), quantised to ``δh``
+    steps: the robot climbs and descends ``δh`` steps in every direction.
 C (vertical steps with a gradient)
     a staircase of ``δh`` steps up at ``α`` and down again along ``l_a`` with a cross
     slope ``β`` over the whole width.
@@ -155,6 +156,23 @@ def _blocks(name: str, row: Table2Row, start: float,
     return Terrain(name, tuple(boxes), extent=extent, block=s, info=info)
 
 
+_TILE_B = 0.2  # m, length of one gradient segment of terrain B
+
+
+def _zigzag(u: NDArray[np.float64], segment: float, slope: float,
+            rng: np.random.Generator) -> NDArray[np.float64]:
+    """A continuous height profile (m) at ``u`` (m, from 0): slope ``±slope`` on each
+    ``segment``, up or down drawn from ``rng``, kept within two segments' rise of 0."""
+    rise = slope * segment
+    n = math.ceil(float(u.max()) / segment - 1e-9) + 1
+    knots = [0.0]
+    for _ in range(n):
+        level = round(knots[-1] / rise)
+        up = True if level <= 0 else False if level >= 2 else bool(rng.integers(2))
+        knots.append(knots[-1] + (rise if up else -rise))
+    return np.interp(u, np.arange(n + 1) * segment, np.array(knots))
+
+
 def _block_side(l_a: float, l_b: float, s_max: float) -> tuple[float, int, int]:
     """Largest square side ``<= s_max`` that tiles ``l_a`` × ``l_b`` exactly, and the counts."""
     n = max(1, math.ceil(l_a / s_max - 1e-9))
@@ -195,17 +213,8 @@ def table2_terrain(letter: str, start: float = 0.5, seed: int = 0) -> Terrain:
         surface = ta * ramp + tb * np.abs(Y)
     elif key == 'B':
         rng = np.random.default_rng(seed)
-        tile = 0.2
-        tx = np.floor(X / tile).astype(int)
-        ty = np.floor((Y + row.l_b / 2) / tile).astype(int)
-        n_tx, n_ty = int(tx.max()) + 1, int(ty.max()) + 1
-        signs = rng.choice([-1.0, 1.0], size=(n_ty, n_tx, 2))
-        cx = (tx + 0.5) * tile
-        cy = -row.l_b / 2 + (ty + 0.5) * tile
-        gx = signs[ty, tx, 0] * ta
-        gy = signs[ty, tx, 1] * tb
-        base = tile / 2 * (ta + tb) + row.dh
-        surface = base + gx * (X - cx) + gy * (Y - cy)
+        surface = (_zigzag(x, _TILE_B, ta, rng)[None, :]
+                   + _zigzag(y + row.l_b / 2, _TILE_B, tb, rng)[:, None] + row.dh)
     else:  # 'C'
         surface = ta * ramp + tb * (Y + row.l_b / 2) + row.dh
     info['block'] = s
