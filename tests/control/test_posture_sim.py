@@ -63,10 +63,11 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met: in ~0.2 % of the samples one stance foot reports 0 N for a single '
-    '10 ms sample while the body does not move (pybullet contact dropouts, reproduced in the '
-    'sim alone; src/myrmex_control/README.md, finding 3), so the CoG is counted outside the '
-    'polygon of loaded feet; the bound stays as strict as the issue states it'))
+    'issue 5 target not met in every run: since contact samples are the mean force over 10 ms '
+    'the single-step dropouts are gone and the test passed 7 of 9 runs, but in the others 1-2 '
+    'of ~950 samples have only two loaded feet, the body hopping ~0.1 mm after the servos '
+    'jerk at a 75 ms tick (no acceleration limit in the servo model); src/myrmex_control/'
+    'README.md, finding 3. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
