@@ -65,7 +65,7 @@ def _settled(run: Run, hold: Setpoint) -> Any:
     return schedule
 
 
-def _plan(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]]:
+def plan_experiment(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict[str, Any]]:
     """Per run: (run, duration after settling, schedule); plus the analysis parameters."""
     from myrmex_control.experiments import spec
 
@@ -154,7 +154,7 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
 
     out = output / exp.name
     out.mkdir(parents=True, exist_ok=True)
-    plan, params = _plan(exp)
+    plan, params = plan_experiment(exp)
     recordings: dict[str, Recording] = {}
     t0: dict[str, float] = {}
     runs_info: dict[str, Any] = {}

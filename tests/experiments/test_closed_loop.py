@@ -1,0 +1,50 @@
+"""The in-process closed loop (real pybullet, the real cores, no ROS) and its CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from myrmex_control.experiments.analysis import analyse
+from myrmex_control.experiments.cli import _feet_fn, plan_experiment
+from myrmex_control.experiments.closed_loop import _terrain_height, main, run_closed_loop
+from myrmex_control.experiments.spec import EXPERIMENTS
+
+pytestmark = pytest.mark.integration
+
+
+def test_flat_walk_keeps_level_and_the_cog_inside():
+    plan, params = plan_experiment(EXPERIMENTS['walk_flat'])
+    run, duration, schedule = plan[0]
+    rec = run_closed_loop(run, duration, schedule)
+    m = analyse('walk', {'run': rec}, {'run': run.settle}, params, _feet_fn())['run']
+    # On flat ground the loop is within the paper's walking band, and walks the command
+    # (0.06 m/s for 8.3 s less the start-up ramp over the first stance).
+    assert m['pitch_p95_deg'] < 0.35 and m['roll_p95_deg'] < 0.55
+    assert 0.4 < m['distance_m'] < 0.5
+    assert m['cog_inside_fraction'] >= 0.99
+
+
+def test_truth_touchdown_reads_the_block_tops_and_refuses_other_terrains():
+    from myrmex_sim.scenarios import ScenarioOptions, make_scenario
+
+    terrain = make_scenario('table2_A', 0, ScenarioOptions(terrain_start=0.0)).terrain
+    height = _terrain_height(terrain)
+    for box in terrain.boxes[::37]:
+        assert height(box.center[0], box.center[1]) == pytest.approx(box.top)
+    assert height(-1.0, 0.0) == 0.0
+    with pytest.raises(ValueError, match='axis-aligned boxes'):
+        _terrain_height(make_scenario('table2_D').terrain)
+
+
+def test_cli_prints_one_json_line_and_refuses_unknown_nodes(capsys):
+    assert main(['walk_flat', '-p', 'sim:seed:=3']) == 2
+    assert 'closed loop: no parameters for sim' in capsys.readouterr().err
+    assert main(['walk_flat', '--no-control', '--runs', '2', '-p',
+                 'gait_planner:touchdown_reference:=stance_plane']) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [x.get('start_delay_s') for x in lines] == [0.0, 0.013, None]
+    assert lines[0]['control'] is False and lines[0]['distance_m'] > 0.4
+    median, low, high = lines[2]['median_min_max']['distance_m']
+    assert low <= median <= high
