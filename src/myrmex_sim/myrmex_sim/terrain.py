@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -159,7 +160,7 @@ def _blocks(name: str, row: Table2Row, start: float,
 _TILE_B = 0.2  # m, length of one gradient segment of terrain B
 
 
-def _zigzag(u: NDArray[np.float64], segment: float, slope: float,
+def _zigzag(u: NDArray[np.floating[Any]], segment: float, slope: float,
             rng: np.random.Generator) -> NDArray[np.float64]:
     """A continuous height profile (m) at ``u`` (m, from 0): slope ``±slope`` on each
     ``segment``, up or down drawn from ``rng``, kept within two segments' rise of 0."""
@@ -170,7 +171,8 @@ def _zigzag(u: NDArray[np.float64], segment: float, slope: float,
         level = round(knots[-1] / rise)
         up = True if level <= 0 else False if level >= 2 else bool(rng.integers(2))
         knots.append(knots[-1] + (rise if up else -rise))
-    return np.interp(u, np.arange(n + 1) * segment, np.array(knots))
+    profile: NDArray[np.float64] = np.interp(u, np.arange(n + 1) * segment, np.array(knots))
+    return profile
 
 
 def _block_side(l_a: float, l_b: float, s_max: float) -> tuple[float, int, int]:
