@@ -266,3 +266,67 @@ def test_touchdown_starts_the_stance_from_the_measured_angles() -> None:
     cmd, state = core.tick(0.075, state, inputs_for(0.075, 0.0, 0.0, measured))
     assert cmd.stance.all()
     np.testing.assert_allclose(cmd.q[0], measured[0], atol=1e-9)
+
+
+@pytest.mark.parametrize('correct', [True, False])
+def test_swing_targets_follow_the_ground_through_the_corrections(correct: bool) -> None:
+    """Legs 2, 4, 6 hold one planner target while the stance tripod pitches and rolls the body.
+
+    With ``swing_correction`` the swing feet keep their place relative to the stance feet (the
+    ground), as if the body had moved with the gait twist only; without, they keep their place
+    in base_link and move with the body.
+    """
+    core = PostureCore(MODEL, PostureConfig(swing_correction=correct))
+    p_plan = MODEL.p_base_foot_stand.copy()
+    p_plan[[1, 3, 5], 2] += 0.03
+    q_plan = _kin.ik(MODEL, p_plan).q
+    swing = {f'leg{i}_{j}': float(q_plan[i - 1, k]) for i in (2, 4, 6)
+             for k, j in enumerate(('thigh', 'femur', 'tibia'))}
+    state = PostureState()
+    q = MODEL.q_stand.copy()
+    p0 = None
+    for k in range(8):
+        t = k * 0.075
+        cmd, state = core.tick(t, state, inputs_for(t, math.radians(2.0), math.radians(-3.0), q,
+                                                    swing))
+        q = cmd.q
+        if p0 is None:  # lift-off tick: the planner's target as sent
+            np.testing.assert_allclose(_kin.fk(MODEL, q)[[1, 3, 5]], p_plan[[1, 3, 5]],
+                                       atol=1e-9)
+            p0 = _kin.fk(MODEL, q)
+    p = _kin.fk(MODEL, q)
+    R, x = kabsch(p[[0, 2, 4]], p0[[0, 2, 4]])  # body motion, seen from the stance feet
+    assert math.degrees(math.acos((np.trace(R) - 1) / 2)) > 2.0  # the body did turn
+    swing_in_ground = p[[1, 3, 5]] @ R.T + x
+    if correct:
+        np.testing.assert_allclose(swing_in_ground, p0[[1, 3, 5]], atol=1e-6)
+    else:
+        np.testing.assert_allclose(p[[1, 3, 5]], p_plan[[1, 3, 5]], atol=1e-9)
+        assert np.max(np.abs(swing_in_ground - p0[[1, 3, 5]])) > 5e-3
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-0.2, 0.2), min_size=3, max_size=3),
+       st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), st.floats(0.001, 0.3))
+def test_ground_motion_solves_the_foot_rate_law(v: list[float], w: list[float],
+                                                dt: float) -> None:
+    """``Rt p + c`` against RK4 of ``pdot = -v - w x p`` in fine steps."""
+    from myrmex_control.posture import _ground_motion
+
+    v_, w_ = np.array(v), np.array(w)
+    p0 = np.array([0.2, -0.15, -0.1])
+    Rt, c = _ground_motion(v_, w_, dt)
+
+    def f(p: np.ndarray) -> np.ndarray:
+        return -v_ - np.cross(w_, p)
+
+    p, n = p0.copy(), 400
+    h = dt / n
+    for _ in range(n):
+        k1 = f(p)
+        k2 = f(p + h / 2 * k1)
+        k3 = f(p + h / 2 * k2)
+        k4 = f(p + h * k3)
+        p = p + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(Rt @ p0 + c, p, atol=1e-10)
+    np.testing.assert_allclose(Rt @ Rt.T, np.eye(3), atol=1e-12)

@@ -19,3 +19,4 @@ posture_controller:
     body_pose_timeout: 0.0
     wait_for_inputs: 0.0     # s of wall time a tick may wait for stale inputs (lockstep sim)
     max_backoff: 4
+    swing_correction: true   # carry attitude/height corrections into the swing targets

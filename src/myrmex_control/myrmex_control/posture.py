@@ -15,7 +15,11 @@ state (the last joint command) and the exact input samples handed in::
          (``wbk_form``: ``paper`` and ``exact`` rate laws integrated over one period with one
          RK4 step, or
          ``position``: stance feet held fixed in the world, joint angles from the leg IK).
-    LTP  swing legs: joint targets of gait/swing_targets, clamped to the joint limits.
+    LTP  swing legs: joint targets of gait/swing_targets, clamped to the joint limits; with
+         ``swing_correction`` the attitude and height corrections made since a leg lifted
+         off are applied to its target foot position as well (the planner plans in a body
+         frame that moves with the gait twist only), so that a swing ends where the planner
+         aimed it relative to the ground, not shifted by the corrections made meanwhile.
     WTL / WSL  the command: all 18 joints, positions and velocities.
 
 Attitude law (Fig. 8 of the paper): a proportional correction of the attitude error per period,
@@ -179,6 +183,7 @@ class PostureConfig:
         imu_timeout, joint_states_timeout, gait_timeout, body_pose_timeout: staleness limits (s);
             0 disables the check for that input.
         max_backoff: how many times an infeasible stance step is halved before holding.
+        swing_correction: carry the attitude and height corrections into the swing targets.
     """
 
     period: float = 0.075
@@ -197,6 +202,7 @@ class PostureConfig:
     gait_timeout: float = 0.5
     body_pose_timeout: float = 0.0
     max_backoff: int = 4
+    swing_correction: bool = True
 
     def __post_init__(self) -> None:
         if self.wbk_form not in WBK_FORMS:
@@ -207,12 +213,25 @@ class PostureConfig:
             raise ValueError(msg)
 
 
+def _identity_corrections() -> tuple[FloatArray, FloatArray]:
+    return np.broadcast_to(np.eye(3), (6, 3, 3)).copy(), np.zeros((6, 3))
+
+
 @dataclass(frozen=True)
 class PostureState:
-    """Core state between ticks: the last joint command (6, 3) rad, or None before the first."""
+    """Core state between ticks.
+
+    Attributes:
+        q_cmd: the last joint command (6, 3) rad, or None before the first.
+        swing_mask: (6,) legs in swing at the last tick.
+        correction: per leg, the map ``p -> A p + b`` (``A`` (6, 3, 3), ``b`` (6, 3) m) of
+            base_link points through the attitude and height corrections made since the leg
+            lifted off (identity for stance legs).
+    """
 
     q_cmd: FloatArray | None = None
     swing_mask: BoolArray = field(default_factory=lambda: np.zeros(6, dtype=bool))
+    correction: tuple[FloatArray, FloatArray] = field(default_factory=_identity_corrections)
 
 
 @dataclass(frozen=True)
@@ -303,6 +322,22 @@ def _rotvec(w: FloatArray) -> FloatArray:
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     R: FloatArray = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
     return R
+
+
+def _ground_motion(v: FloatArray, w: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """``(Rt, c)``: a point fixed on the ground at ``p`` (base_link, m) is at ``Rt p + c``
+    after the body moves with the constant twist ``v`` (m/s), ``w`` (rad/s) for ``dt`` s,
+    the exact solution of ``pdot = -v - w x p``."""
+    Rt = _rotvec(w * dt).T
+    th = float(np.linalg.norm(w)) * dt
+    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-9:
+        J = dt * np.eye(3) - 0.5 * dt * dt * W
+    else:
+        n2 = float(w @ w)
+        J = (dt * np.eye(3) - (1.0 - math.cos(th)) / n2 * W
+             + (dt - math.sin(th) / math.sqrt(n2)) / n2 * (W @ W))
+    return Rt, -J @ v
 
 
 def euler_rates_to_body(roll: float, pitch: float, droll: float, dpitch: float,
@@ -517,17 +552,22 @@ class PostureCore:
             v_gait, w_gait = np.zeros(3), np.zeros(3)
         # The gait's angular velocity is a feed-forward (yaw when walking; any axis in the
         # step experiments); the attitude correction adds to it.
-        w = euler_rates_to_body(roll, pitch, droll, dpitch) + w_gait
+        w_corr = euler_rates_to_body(roll, pitch, droll, dpitch)
+        w = w_corr + w_gait
         v = v_gait.copy()
+        v_corr = np.zeros(3)
         if cfg.height_control and n_stance >= 3 and math.isfinite(height):
             vz_world = cfg.k_height * kg * (ref_h - height)
-            v = v + R_level.T @ np.array([0.0, 0.0, vz_world])
+            v_corr = R_level.T @ np.array([0.0, 0.0, vz_world])
+            v = v + v_corr
         speed = float(np.linalg.norm(v))
         if speed > cfg.max_body_speed:
             v = v * (cfg.max_body_speed / speed)
+            v_corr = v_corr * (cfg.max_body_speed / speed)
 
         q_new = q_prev.copy()
         unreachable = False
+        frac = 0.0
         if n_stance >= 1 and (np.any(v != 0.0) or np.any(w != 0.0)):
             frac = 1.0
             for _ in range(cfg.max_backoff + 1):
@@ -545,6 +585,16 @@ class PostureCore:
                     f'(roll error {math.degrees(e_roll):.2f} deg, pitch error '
                     f'{math.degrees(e_pitch):.2f} deg, height {ref_h:.3f} m)')
 
+        # The corrections of this tick, accumulated for the legs in swing.
+        A, b = (state.correction[0].copy(), state.correction[1].copy())
+        lifted = swing & ~state.swing_mask
+        A[~swing], b[~swing] = np.eye(3), 0.0
+        if cfg.swing_correction and frac > 0.0:
+            Rt, c = _ground_motion(v_corr * frac, w_corr * frac, dt)
+            A[swing] = Rt @ A[swing]
+            b[swing] = b[swing] @ Rt.T + c
+        A[lifted], b[lifted] = np.eye(3), 0.0
+
         # LTP: swing legs follow the planner, clamped to the joint limits.
         clamped: list[str] = []
         if gait_ok and inputs.swing_targets is not None:
@@ -557,6 +607,11 @@ class PostureCore:
                 if v_c != value:
                     clamped.append(name)
                 q_new[idx] = v_c
+            if cfg.swing_correction and np.any(swing):
+                q_new, failed = self._correct_swing(q_new, swing, A, b)
+                if failed:
+                    messages.append('swing correction out of reach, planner targets kept: '
+                                    + ', '.join(f'leg{i + 1}' for i in failed))
         if clamped:
             messages.append('swing targets clamped to joint limits: ' + ', '.join(clamped))
 
@@ -565,7 +620,25 @@ class PostureCore:
         status = PostureStatus(False, tuple(stale), unreachable, tuple(clamped), tuple(messages))
         cmd = PostureCommand(t, q_new, qdot, stance, margin, e_roll, e_pitch, height, stamps,
                              status)
-        return cmd, PostureState(q_cmd=q_new, swing_mask=swing)
+        return cmd, PostureState(q_cmd=q_new, swing_mask=swing, correction=(A, b))
+
+    def _correct_swing(self, q: FloatArray, swing: BoolArray, A: FloatArray,
+                       b: FloatArray) -> tuple[FloatArray, list[int]]:
+        """Swing legs' joint targets moved through their corrections ``p -> A p + b``.
+
+        Returns the joint angles (6, 3) rad and the legs whose corrected foot position is out
+        of reach or of the joint limits (their planner targets are kept).
+        """
+        p = self.feet(q)
+        p_corr = p.copy()
+        p_corr[swing] = np.einsum('nij,nj->ni', A[swing], p[swing]) + b[swing]
+        res = _kin.ik(self.model, p_corr)
+        q_corr = np.asarray(res.q, dtype=float).reshape(6, 3)
+        ok = np.asarray(res.success, dtype=bool) & self._within_limits(q_corr, swing)
+        out = q.copy()
+        use = swing & ok
+        out[use] = q_corr[use]
+        return out, [int(i) for i in np.flatnonzero(swing & ~ok)]
 
     def _margin(self, q: FloatArray, stance: BoolArray, roll: float,
                 pitch: float) -> tuple[float, float]:

@@ -57,6 +57,9 @@ TABLE = ParamTable([
               (0.0, 5.0)),
     ParamSpec('max_backoff', 4, 'halvings of an infeasible stance step before holding',
               (0, 10)),
+    ParamSpec('swing_correction', True, 'move the swing targets through the attitude and '
+              'height corrections made since lift-off, so that a swing lands where the planner '
+              'aimed it relative to the ground'),
 ], cross_checks=[_check_gain_stability])
 
 
@@ -79,4 +82,5 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         gait_timeout=float(values['gait_timeout']),
         body_pose_timeout=float(values['body_pose_timeout']),
         max_backoff=int(values['max_backoff']),
+        swing_correction=bool(values['swing_correction']),
     )

@@ -23,17 +23,19 @@ import argparse
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 import json
+import math
 import sys
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from myrmex_control import gait_params, posture_params
+from myrmex_control import fusion_params, gait_params, posture_params
 from myrmex_control.bringup.graph import parse_override
 from myrmex_control.experiments.analysis import analyse, rotation_from_quats
 from myrmex_control.experiments.record import Recording
 from myrmex_control.experiments.spec import EXPERIMENTS, NO_CONTROL, Run, Setpoint
+from myrmex_control.fusion import MahonyFilter
 from myrmex_control.gait import GaitConfig, GaitPlanner, VelocityCommand
 from myrmex_control.posture import (
     BodyTwist,
@@ -102,7 +104,7 @@ class TruthTouchdownPlanner(GaitPlanner):
 
 def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpoint],
                     overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                    truth_touchdown: bool = False) -> Recording:
+                    truth_touchdown: bool = False, fusion: bool = False) -> Recording:
     """Run a walking experiment's ``run`` in-process for ``run.settle + duration`` s of sim time.
 
     Args:
@@ -113,10 +115,13 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         overrides: extra ``gait_planner`` / ``posture_controller`` parameters, on top of
             ``run.overrides``.
         truth_touchdown: aim each swing at the true terrain height under its touchdown point.
+        fusion: feed the controller the attitude of ``imu_fusion``'s filter (default
+            parameters) run on the simulated IMU, instead of the true attitude.
 
     Returns:
         A recording with the series the experiment driver records (``gt``, ``js``, ``cmd``,
-        ``contacts``), for :func:`myrmex_control.experiments.analysis.analyse`.
+        ``contacts``) and the controller's ``attitude_error`` (roll, pitch, rad), for
+        :func:`myrmex_control.experiments.analysis.analyse`.
     """
     import myrmex_kinematics as mk
     from myrmex_sim.robot import JOINT_NAMES, load_robot_info
@@ -126,7 +131,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
     params: dict[str, dict[str, Any]] = {k: dict(v) for k, v in run.overrides.items()}
     for node, values in (overrides or {}).items():
         params.setdefault(node, {}).update(values)
-    unknown = set(params) - {'gait_planner', 'posture_controller'}
+    unknown = set(params) - {'gait_planner', 'posture_controller', 'imu_fusion'}
     if unknown:
         msg = f'closed loop: no parameters for {", ".join(sorted(unknown))}'
         raise ValueError(msg)
@@ -134,6 +139,9 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         gait_params.TABLE.validated(params.get('gait_planner')))
     posture_cfg = posture_params.config_from_params(
         posture_params.TABLE.validated(params.get('posture_controller')))
+    fusion_values = fusion_params.TABLE.validated(params.get('imu_fusion'))
+    mahony = MahonyFilter(fusion_params.config_from_params(fusion_values)) if fusion else None
+    mag_timeout = float(fusion_values['mag_timeout'])
     model = mk.load_model()
     options = ScenarioOptions(terrain_start=float(run.sim.get('terrain_start', 0.5)))
     sim_cfg = SimConfig(scenario=run.scenario, seed=int(run.sim.get('seed', 0)),
@@ -155,16 +163,28 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         attitude: ImuAttitude | None = None
         swing: SwingTargets | None = None
         twist: BodyTwist | None = None
+        mag: NDArray[np.float64] | None = None
+        mag_t = -math.inf
         for k in range(round((run.settle + duration) * rate)):
             t = sim.t
             if sim.due('joint_state_rate'):
                 sample = sim.joint_state()
                 js = JointSample(t, sample.position.reshape(6, 3).copy())
                 gt = sim.ground_truth()
-                attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in gt.orientation)))
+                if mahony is None:
+                    attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in
+                                                                    gt.orientation)))
                 rec.add('gt', t, [*gt.position, *gt.orientation])
                 rec.add('js', t, sample.position)
                 rec.add('contacts', t, sim.contacts().force)
+            if mahony is not None and sim.due('imu_rate'):
+                imu = sim.imu()
+                if imu.mag_fresh:
+                    mag, mag_t = imu.mag, t
+                q_imu = mahony.update(imu.gyro, imu.accel,
+                                      mag if t - mag_t <= mag_timeout else None,
+                                      1.0 / sim_cfg.imu_rate)
+                attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q_imu)))
             if k % plan_every == 0:
                 sp = schedule(t)
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
@@ -180,6 +200,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                     sim.command(JOINT_NAMES, cmd.q.reshape(-1).tolist(),
                                 np.abs(cmd.qdot).reshape(-1).tolist())
                     rec.add('cmd', t, cmd.q.reshape(-1))
+                    rec.add('attitude_error', t, [cmd.roll_error, cmd.pitch_error])
             sim.step()
     return rec
 
@@ -200,6 +221,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='run without attitude control (the "without control" run)')
     parser.add_argument('--truth-touchdown', action='store_true',
                         help='aim swings at the true terrain height (diagnostic)')
+    parser.add_argument('--fusion', action='store_true',
+                        help="the controller gets imu_fusion's estimate, not the true attitude")
     parser.add_argument('--runs', type=int, default=1, metavar='N',
                         help='N runs, the k-th starting to walk k * 13 ms later (the gait meets '
                         'the terrain at another phase), and a summary line: single runs over '
@@ -214,7 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides: dict[str, dict[str, Any]] = {}
     if args.no_control:
         overrides = {k: dict(v) for k, v in NO_CONTROL.items()}
-    head = {'experiment': args.name, 'control': not args.no_control,
+    head = {'experiment': args.name, 'control': not args.no_control, 'fusion': args.fusion,
             'truth_touchdown': args.truth_touchdown, 'params': args.param}
     feet = _feet_fn()
     runs: list[dict[str, float]] = []
@@ -225,7 +248,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for k in range(max(1, args.runs)):
             delay = START_SPACING * k
             rec = run_closed_loop(replace(run, settle=run.settle + delay), duration,
-                                  _delayed(schedule, delay), overrides, args.truth_touchdown)
+                                  _delayed(schedule, delay), overrides, args.truth_touchdown,
+                                  args.fusion)
             metrics = analyse('walk', {'run': rec}, {'run': run.settle + delay}, params,
                               feet)['run']
             runs.append({k: round(float(v), 4) for k, v in metrics.items()})
