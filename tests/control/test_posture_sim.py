@@ -63,11 +63,14 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met in every run: since contact samples are the mean force over 10 ms '
-    'the single-step dropouts are gone and the test passed 7 of 9 runs, but in the others 1-2 '
-    'of ~950 samples have only two loaded feet, the body hopping ~0.1 mm after the servos '
-    'jerk at a 75 ms tick (no acceleration limit in the servo model); src/myrmex_control/'
-    'README.md, finding 3. The bound stays as strict as the issue states it'))
+    'issue 5 target not met in every run: in some runs 1-5 of ~950 samples have fewer than '
+    'three loaded feet at a tripod switch. The landing tripod ends its swing up to ~2 mm above '
+    'the ground (the body sank or tilted by more than touchdown_depth = 1 mm since lift-off: '
+    'the fusion estimate is 0.2-0.3 deg off while walking), so when the other tripod lifts the '
+    'body drops onto it. Reproduced in-process with the fusion in the loop '
+    '(experiments.closed_loop walk_flat --fusion --runs 8: 0.994-1.0 inside), not with the true '
+    'attitude; src/myrmex_control/README.md, finding 3. The bound stays as strict as the issue '
+    'states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
