@@ -241,7 +241,7 @@ def test_tick_is_a_pure_function_of_time_state_and_inputs(roll_deg: float, pitch
 @given(st.floats(-math.pi, math.pi), st.floats(-1.5, 1.5))
 def test_quaternion_round_trip(roll: float, pitch: float) -> None:
     r, p = quat_to_roll_pitch(*roll_pitch_to_quat(roll, pitch, 0.7))
-    assert r == pytest.approx(roll, abs=1e-9)
+    assert math.remainder(r - roll, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)  # +-pi alike
     assert p == pytest.approx(pitch, abs=1e-9)
 
 
