@@ -164,7 +164,7 @@ class _FakeExecutor:
 
 def test_resilient_spin_with_a_fake_executor_drops_unconvertible_messages_only():
     # A real executor cannot be made to fail a take on demand; the fakes raise it.
-    from myrmex_kinematics.spinning import TAKE_FAILURE, spin
+    from myrmex_kinematics.nodes.spinning import TAKE_FAILURE, spin
 
     take = RuntimeError(f"{TAKE_FAILURE} '0' to Python object (#define PYBIND11_...)")
     node = _FakeNode(ticks=5)

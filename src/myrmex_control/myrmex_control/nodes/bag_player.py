@@ -15,19 +15,16 @@ import threading
 import time
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import try_shutdown
 
 from myrmex_control.bag.errors import BagError
 from myrmex_control.bag.metadata import TopicInfo
 from myrmex_control.bag.playback import PlaybackClock, parse_remaps, parse_topics, remap
 from myrmex_control.bag.reader import BagReader
 from myrmex_control.bag.typesupport import message_class
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
-from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'BagPlayer', 'main']
 
@@ -175,21 +172,7 @@ class BagPlayer(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Play a bag to its end (or until SIGINT/SIGTERM); returns 1 if it cannot start."""
-    rclpy.init(args=args)
-    try:
-        node = BagPlayer()
-    except (ParameterConfigError, BagError, OSError) as exc:
-        rclpy.logging.get_logger('bag_player').fatal(f'cannot start: {exc}')
-        try_shutdown()
-        return 1
-    try:
-        spin(node, SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return run_node('bag_player', BagPlayer, (ParameterConfigError, BagError, OSError), args)
 
 
 if __name__ == '__main__':

@@ -26,7 +26,6 @@ from typing import Any
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -34,14 +33,13 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
-from rclpy.utilities import try_shutdown
 
 from myrmex_control.bag.errors import BagError
 from myrmex_control.bag.qos import QosDict, make_profile
 from myrmex_control.bag.typesupport import message_class, type_hash
 from myrmex_control.bag.writer import BagWriter, StorageOptions
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
-from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'BagRecorder', 'main', 'qos_to_dict']
 
@@ -267,21 +265,7 @@ class _Snapshot:
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM; returns 1 if it cannot start."""
-    rclpy.init(args=args)
-    try:
-        node = BagRecorder()
-    except (ParameterConfigError, BagError, OSError) as exc:
-        rclpy.logging.get_logger('bag_recorder').fatal(f'cannot start: {exc}')
-        try_shutdown()
-        return 1
-    try:
-        spin(node, SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return run_node('bag_recorder', BagRecorder, (ParameterConfigError, BagError, OSError), args)
 
 
 if __name__ == '__main__':

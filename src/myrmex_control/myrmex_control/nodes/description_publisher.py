@@ -13,15 +13,12 @@ import sys
 from typing import Any
 import xml.etree.ElementTree as ET
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
-from myrmex_kinematics.spinning import spin
 
 __all__ = ['DESCRIPTION_QOS', 'PARAMS', 'DescriptionPublisher', 'load_urdf', 'main']
 
@@ -82,21 +79,7 @@ class DescriptionPublisher(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; returns 1 if the URDF cannot be loaded."""
-    rclpy.init(args=args)
-    try:
-        node = DescriptionPublisher()
-    except ParameterConfigError as exc:
-        rclpy.logging.get_logger('description_publisher').fatal(f'cannot start: {exc}')
-        try_shutdown()
-        return 1
-    try:
-        spin(node, SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return run_node('description_publisher', DescriptionPublisher, (ParameterConfigError,), args)
 
 
 if __name__ == '__main__':

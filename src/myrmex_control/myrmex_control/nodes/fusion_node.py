@@ -22,8 +22,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, MagneticField
@@ -33,8 +31,8 @@ from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter, orientation_covariance
 from myrmex_control.fusion_params import TABLE, config_from_params
 from myrmex_control.quaternion import quat_to_euler
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError
-from myrmex_kinematics.spinning import spin
 
 NOMINAL_DT = 0.01  # s, the IMU board's 100 Hz; used only for the very first sample
 SENSOR_DEPTH = 200  # samples kept for the callback: 2 s at 100 Hz
@@ -159,26 +157,10 @@ class ImuFusionNode(Node):
                                                status=[status]))
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the fusion node until shutdown; exit non-zero on a configuration error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ImuFusionNode()
-        spin(node, SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterConfigError as exc:
-        if node is not None:
-            raise
-        rclpy.logging.get_logger('imu_fusion').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
-        sys.exit(1)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
+def main(args: list[str] | None = None) -> int:
+    """Run the fusion node until shutdown; returns 1 on a configuration error."""
+    return run_node('imu_fusion', ImuFusionNode, (ParameterConfigError,), args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -21,8 +21,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -31,8 +29,8 @@ from std_msgs.msg import Header
 from myrmex_control.errors import GaitError
 from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError
-from myrmex_kinematics.spinning import spin
 
 _JOINT_INDEX = {f'leg{i + 1}_{j}': (i, k) for i in range(6)
                 for k, j in enumerate(('thigh', 'femur', 'tibia'))}
@@ -135,26 +133,10 @@ class GaitPlannerNode(Node):
                                                status=[status]))
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the gait planner until shutdown; exit non-zero on a configuration error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = GaitPlannerNode()
-        spin(node, SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterConfigError, GaitError) as exc:
-        if node is not None:
-            raise
-        rclpy.logging.get_logger('gait_planner').fatal(f'cannot start: {exc}')
-        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
-        sys.exit(1)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
+def main(args: list[str] | None = None) -> int:
+    """Run the gait planner until shutdown; returns 1 on a configuration error."""
+    return run_node('gait_planner', GaitPlannerNode, (ParameterConfigError, GaitError), args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

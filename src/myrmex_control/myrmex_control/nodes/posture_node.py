@@ -26,13 +26,10 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
-import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
@@ -45,6 +42,7 @@ from myrmex_control.posture import (
     PostureState,
 )
 from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError
 
 #: History of the ``imu/data`` subscription (sensor-data profile otherwise): 1 s at 200 Hz,
@@ -245,26 +243,11 @@ def _header(stamp: Any) -> Any:
     return Header(stamp=stamp)
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the posture controller until shutdown; exit non-zero on a configuration error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PostureControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterConfigError, ValueError) as exc:
-        if node is None:
-            rclpy.logging.get_logger('posture_controller').fatal(f'cannot start: {exc}')
-            try_shutdown()
-            sys.exit(1)
-        raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        try_shutdown()
+def main(args: list[str] | None = None) -> int:
+    """Run the posture controller until shutdown; returns 1 on a configuration error."""
+    return run_node('posture_controller', PostureControllerNode,
+                    (ParameterConfigError, ValueError), args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -8,12 +8,11 @@ reopened every ``reconnect_period`` s. Values are calibrated to SI in ``imu_link
 from __future__ import annotations
 
 import queue
+import sys
 import threading
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import Imu, MagneticField
@@ -23,8 +22,8 @@ from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
 from myrmex_hw.imu_clock import BoardClock
 from myrmex_hw.imu_protocol import FrameReader, ImuSample
 from myrmex_hw.transport import SerialTransport
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
-from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'ImuDriverNode', 'main']
 
@@ -185,20 +184,9 @@ class ImuDriverNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point."""
-    rclpy.init(args=args)
-    node: ImuDriverNode | None = None
-    code = 0
-    try:
-        node = ImuDriverNode()
-        spin(node, SingleThreadedExecutor())
-    except (ParameterConfigError, HwError) as exc:
-        rclpy.logging.get_logger('imu_driver').fatal(f'cannot start: {exc}')
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()  # type: ignore[attr-defined]
-    return code
+    """Run the IMU driver until shutdown; returns 1 if it cannot start."""
+    return run_node('imu_driver', ImuDriverNode, (ParameterConfigError, HwError), args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -15,9 +15,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -28,8 +26,8 @@ from myrmex_hw.bus import MockServoBus, SerialDynamixelBus, SerialHmiBus, ServoB
 from myrmex_hw.calibration import ServoCalibration, load_calibration
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.transport import SerialTransport
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
-from myrmex_kinematics.spinning import spin
 
 __all__ = ['PARAMS', 'ServoBridgeNode', 'main']
 
@@ -383,30 +381,25 @@ class ServoBridgeNode(LifecycleNode):
         self._diag_pub.publish(msg)
 
 
+def _autostart(node: ServoBridgeNode) -> int:
+    """Configure and activate the node if its ``autostart`` parameter says so; exit code."""
+    if not node.params['autostart']:
+        return 0
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        node.get_logger().fatal('autostart: configure failed (see above); exiting')
+        return 1
+    if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+        node.get_logger().fatal('autostart: activate failed (see above); exiting')
+        return 1
+    return 0
+
+
+def _release_bus(node: ServoBridgeNode) -> None:
+    node._stop_worker()
+    node._close_bus()
+
+
 def main(args: list[str] | None = None) -> int:
-    """Entry point: build the node, autostart it, spin."""
-    rclpy.init(args=args)
-    node: ServoBridgeNode | None = None
-    code = 0
-    try:
-        node = ServoBridgeNode()
-        if node.params['autostart']:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                node.get_logger().fatal('autostart: configure failed (see above); exiting')
-                return 1
-            if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
-                node.get_logger().fatal('autostart: activate failed (see above); exiting')
-                return 1
-        spin(node, SingleThreadedExecutor())
-    except ParameterConfigError as exc:
-        rclpy.logging.get_logger('servo_bridge').fatal(str(exc))
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node._stop_worker()
-            node._close_bus()
-            node.destroy_node()
-        rclpy.try_shutdown()  # type: ignore[attr-defined]
-    return code
+    """Entry point: build the node, autostart it, spin; returns 1 if it cannot start."""
+    return run_node('servo_bridge', ServoBridgeNode, (ParameterConfigError,), args,
+                    start=_autostart, cleanup=_release_bus)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from array import array
 import math
+import sys
 import time
 from typing import Any
 
@@ -18,18 +19,15 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
-from rclpy.utilities import ok, try_shutdown
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, MagneticField
 
+from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError
 from myrmex_sim.errors import CommandError, SimError
 from myrmex_sim.lockstep import LockstepGate
@@ -324,26 +322,8 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the ``sim`` node; returns non-zero if it cannot start."""
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except (ParameterConfigError, SimError, ValueError) as exc:
-        rclpy.logging.get_logger('sim').fatal(f'cannot start: {exc}')
-        try_shutdown()
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        try_shutdown()
-        return 0
-    except RCLError:
-        if ok():
-            raise
-        try_shutdown()  # shut down by a signal while starting
-        return 0
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        try_shutdown()
-    return 0
+    return run_node('sim', SimNode, (ParameterConfigError, SimError, ValueError), args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""Run and spin a node, surviving the rclpy wheels' occasional failure to convert a message.
+
+Under heavy CPU load the Jazzy rclpy wheels sometimes raise ``RuntimeError: Unable to convert
+call argument '0' to Python object`` from ``Subscription.take_message`` (the message taken
+from DDS could not be turned into a Python object; compare ros2/rclpy#848 and
+ros/joint_state_publisher#117). ``rclpy.spin`` lets it end the process, and the launcher then
+stops the whole graph. :func:`spin` drops that one message, logs it (throttled, with a count)
+and goes on; every other exception still ends the spin.
+
+Every Myrmex node's ``main`` is :func:`run_node`: init, build the node, spin it with
+:func:`spin`, shut down, and turn a configuration error at start into a fatal log line and exit
+code 1. rclpy is imported inside :func:`run_node` only, so the kinematics package imports
+without it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+__all__ = ['TAKE_FAILURE', 'run_node', 'spin']
+
+TAKE_FAILURE = 'Unable to convert call argument'
+
+
+def spin(node: Any, executor: Any) -> int:
+    """Spin ``node`` on ``executor`` until its context shuts down; return the messages dropped.
+
+    Args:
+        node: an ``rclpy.node.Node`` (or lifecycle node).
+        executor: an rclpy executor on the node's context, e.g. ``SingleThreadedExecutor()``.
+
+    Raises:
+        Whatever the callbacks or the executor raise, except the take failure above.
+    """
+    executor.add_node(node)
+    dropped = 0
+    try:
+        while node.context.ok():
+            try:
+                executor.spin_once(timeout_sec=0.5)
+            except RuntimeError as exc:
+                if TAKE_FAILURE not in str(exc):
+                    raise
+                dropped += 1
+                node.get_logger().error(
+                    f'a message taken from DDS could not be converted and was dropped '
+                    f'({dropped} so far): {exc}', throttle_duration_sec=5.0)
+    finally:
+        executor.remove_node(node)
+    return dropped
+
+
+def run_node(name: str, make: Callable[[], Any],
+             startup_errors: tuple[type[BaseException], ...],
+             args: Sequence[str] | None = None,
+             start: Callable[[Any], int] | None = None,
+             cleanup: Callable[[Any], None] | None = None) -> int:
+    """The ``main`` of a node: ``rclpy.init``, build, spin until shutdown; the exit code.
+
+    Args:
+        name: logger name for the start-up failure.
+        make: builds the node (after ``rclpy.init``).
+        startup_errors: exceptions of ``make`` that mean "cannot start" (a bad parameter, a
+            missing file): logged fatal as ``cannot start: <error>``, exit code 1.
+        args: command-line arguments for ``rclpy.init``.
+        start: run on the built node before spinning (e.g. lifecycle autostart); a non-zero
+            result is the exit code, without spinning.
+        cleanup: run on the node before ``destroy_node``.
+
+    Returns:
+        0 after Ctrl-C, SIGTERM or a shutdown while starting; 1 or ``start``'s code on failure.
+    """
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.utilities import ok
+
+    rclpy.init(args=None if args is None else list(args))
+    node = None
+    code = 0
+    try:
+        try:
+            node = make()
+        except startup_errors as exc:
+            rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
+            return 1
+        except RCLError:
+            if ok():
+                raise
+            return 0  # shut down by a signal while starting
+        if start is not None:
+            code = start(node)
+        if code == 0:
+            spin(node, SingleThreadedExecutor())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if cleanup is not None:
+                cleanup(node)
+            node.destroy_node()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
+    return code
