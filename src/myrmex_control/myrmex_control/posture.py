@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myrmex_control import _kin
+from myrmex_control.quaternion import quat_from_euler, quat_to_euler
 
 __all__ = [
     'INPUT_KEYS',
@@ -287,23 +288,16 @@ class PostureCommand:
 
 def quat_to_roll_pitch(x: float, y: float, z: float, w: float) -> tuple[float, float]:
     """Roll and pitch (rad) of the ZYX Euler angles of the rotation quaternion (x, y, z, w)."""
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if n == 0.0:
+    if x * x + y * y + z * z + w * w == 0.0:
         msg = 'quaternion has zero norm'
         raise ValueError(msg)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    sp = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    return roll, math.asin(sp)
+    roll, pitch, _ = quat_to_euler((x, y, z, w))
+    return roll, pitch
 
 
 def roll_pitch_to_quat(roll: float, pitch: float, yaw: float = 0.0) -> tuple[float, ...]:
     """Quaternion (x, y, z, w) of R_z(yaw) R_y(pitch) R_x(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+    return tuple(float(v) for v in quat_from_euler(roll, pitch, yaw))
 
 
 def _rot_level(roll: float, pitch: float) -> FloatArray:

@@ -46,13 +46,16 @@ def quat_conjugate(q: ArrayLike) -> FloatArray:
 
 
 def quat_to_matrix(q: ArrayLike) -> FloatArray:
-    """``(3, 3)`` rotation matrix of a ``(4,)`` quaternion ``(x, y, z, w)`` (normalised first)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    """``(..., 3, 3)`` rotation matrices of ``(..., 4)`` quaternions ``(x, y, z, w)``
+    (each normalised first)."""
+    a = np.asarray(q, dtype=float)
+    x, y, z, w = np.moveaxis(a / np.linalg.norm(a, axis=-1, keepdims=True), -1, 0)
+    R: FloatArray = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+    return R
 
 
 def quat_from_matrix(R: ArrayLike) -> FloatArray:

@@ -25,6 +25,7 @@ from myrmex_control.experiments.metrics import (
 )
 from myrmex_control.experiments.record import Recording
 from myrmex_control.experiments.spec import DEG, STEP_AXES, STEP_COUNT, T_S, step_phase
+from myrmex_control.quaternion import quat_to_matrix
 
 __all__ = ['CONTACT_N', 'analyse', 'attitude_series', 'rotation_from_quats']
 
@@ -36,14 +37,7 @@ FRONT_FOOT_X = 0.23  # m, front feet ahead of the body centre in the nominal sta
 
 def rotation_from_quats(quats: FloatArray) -> FloatArray:
     """Rotation matrices (N, 3, 3) of quaternions (N, 4) in (x, y, z, w) order."""
-    q = np.asarray(quats, dtype=float).reshape(-1, 4)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    x, y, z, w = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return quat_to_matrix(np.asarray(quats, dtype=float).reshape(-1, 4))
 
 
 def attitude_series(rec: Recording, t0: float) -> tuple[FloatArray, FloatArray, FloatArray]:

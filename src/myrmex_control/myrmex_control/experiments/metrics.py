@@ -12,7 +12,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from myrmex_control.posture import quat_to_roll_pitch, support_margin
+from myrmex_control.posture import support_margin
+from myrmex_control.quaternion import quat_to_matrix
 
 __all__ = [
     'attitude_from_quats',
@@ -26,12 +27,10 @@ FloatArray = NDArray[np.float64]
 
 
 def attitude_from_quats(quats: FloatArray) -> FloatArray:
-    """Roll and pitch (N, 2) rad from quaternions (N, 4) in (x, y, z, w) order."""
-    q = np.asarray(quats, dtype=float).reshape(-1, 4)
-    out = np.zeros((len(q), 2))
-    for k, (x, y, z, w) in enumerate(q):
-        out[k] = quat_to_roll_pitch(x, y, z, w)
-    return out
+    """Roll and pitch (N, 2) rad (ZYX Euler angles) from quaternions (N, 4) in (x, y, z, w)."""
+    R = quat_to_matrix(np.asarray(quats, dtype=float).reshape(-1, 4))
+    return np.column_stack([np.arctan2(R[:, 2, 1], R[:, 2, 2]),
+                            np.arcsin(np.clip(-R[:, 2, 0], -1.0, 1.0))])
 
 
 def p95_abs_deg(values: FloatArray) -> float:
