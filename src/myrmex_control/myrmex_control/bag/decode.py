@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import lru_cache
-import math
 from typing import Any
 
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
+
+from myrmex_control.quaternion import quat_to_euler
 
 from .typesupport import full_definition
 
@@ -62,8 +63,4 @@ def stamp_ns(message: Any) -> int | None:
 def quaternion_to_roll_pitch_yaw(x: float, y: float, z: float, w: float
                                  ) -> tuple[float, float, float]:
     """Roll (about x), pitch (about y), yaw (about z) in rad of a unit quaternion (ZYX)."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    sinp = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    pitch = math.asin(sinp)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
+    return quat_to_euler((x, y, z, w))

@@ -52,8 +52,8 @@ def attitude_series(rec: Recording, t0: float) -> tuple[FloatArray, FloatArray, 
 def yaw_series(rec: Recording) -> FloatArray:
     """Ground-truth yaw (N,) rad, unwrapped."""
     _, gt = rec.series('gt')
-    x, y, z, w = gt[:, 3], gt[:, 4], gt[:, 5], gt[:, 6]
-    return np.unwrap(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    R = rotation_from_quats(gt[:, 3:7])
+    return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
 
 
 def margin_series(rec: Recording, feet_fn: FeetFn) -> tuple[FloatArray, FloatArray]:
