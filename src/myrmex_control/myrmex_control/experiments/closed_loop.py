@@ -54,7 +54,6 @@ __all__ = ['PLANNER_PERIOD', 'START_SPACING', 'TruthTouchdownPlanner', 'main', '
 PLANNER_PERIOD = 0.02
 #: Extra start delay of each further run of ``--runs``, s.
 START_SPACING = 0.013
-_FOOT_RADIUS = 0.006  # m, foot sphere (the tip frame is its centre)
 
 
 def _terrain_height(terrain: Any) -> Callable[[float, float], float]:
@@ -96,8 +95,9 @@ class TruthTouchdownPlanner(GaitPlanner):
         # Where the body will be at touchdown, and the AEP in the world from there.
         p_body = np.asarray(gt.position) + R @ np.array([expected[0], expected[1], 0.0]) * t_sw
         p_world = p_body + R @ self.aep(leg, expected, float(pep[2]))
+        # The foot tip frame is the centre of the foot sphere.
         ground = np.array([p_world[0], p_world[1],
-                           self._height(p_world[0], p_world[1]) + _FOOT_RADIUS])
+                           self._height(p_world[0], p_world[1]) + self.model.foot_radius])
         z_base = float((R.T @ (ground - p_body))[2])
         return super()._plan(leg, pep, expected, (z_base, 0.0, 0.0))
 
@@ -112,8 +112,8 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         duration: sim seconds after the settle time.
         schedule: sim time since the start, settle time included (s) -> setpoint; only
             ``cmd_vel`` is used.
-        overrides: extra ``gait_planner`` / ``posture_controller`` parameters, on top of
-            ``run.overrides``.
+        overrides: extra ``gait_planner``, ``posture_controller`` and ``imu_fusion``
+            parameters, on top of ``run.overrides``.
         truth_touchdown: aim each swing at the true terrain height under its touchdown point.
         fusion: feed the controller the attitude of ``imu_fusion``'s filter (default
             parameters) run on the simulated IMU, instead of the true attitude.
@@ -228,8 +228,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         'the terrain at another phase), and a summary line: single runs over '
                         'rough terrain are chaotic, compare medians')
     parser.add_argument('-p', '--param', action='append', default=[],
-                        metavar='NODE:PARAM:=VALUE', help='gait_planner / posture_controller '
-                        'parameter (repeatable)')
+                        metavar='NODE:PARAM:=VALUE', help='gait_planner, posture_controller or '
+                        'imu_fusion parameter (repeatable)')
     args = parser.parse_args(argv)
     exp = EXPERIMENTS[args.name]
     plan, params = plan_experiment(exp)
