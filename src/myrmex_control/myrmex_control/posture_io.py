@@ -30,6 +30,7 @@ __all__ = [
     'imu_attitude',
     'input_from_msg',
     'merge_joint_states',
+    'put_joint_positions',
     'stamp_ns',
     'stamp_s',
     'swing_mask',
@@ -60,16 +61,23 @@ def imu_attitude(msg: Any) -> ImuAttitude | None:
     return ImuAttitude(stamp_s(msg.header), roll, pitch)
 
 
+def put_joint_positions(msg: Any, positions: NDArray[np.float64]) -> None:
+    """Write a sensor_msgs/JointState's positions into ``positions`` (18,) rad, in
+    :data:`JOINT_NAMES` order, in place; joints it does not name are left, unknown names
+    ignored."""
+    for name, pos in zip(msg.name, msg.position, strict=False):
+        k = JOINT_INDEX.get(name)
+        if k is not None:
+            positions[k] = pos
+
+
 def merge_joint_states(msg: Any, positions: NDArray[np.float64]) -> JointSample | None:
     """Merge a sensor_msgs/JointState into ``positions`` (18,) rad, in place.
 
     A message may carry some joints only (the servo bus publishes those that answered);
     the sample exists once every joint has a finite value. Unknown names are ignored.
     """
-    for name, pos in zip(msg.name, msg.position, strict=False):
-        k = JOINT_INDEX.get(name)
-        if k is not None:
-            positions[k] = pos
+    put_joint_positions(msg, positions)
     if not np.all(np.isfinite(positions)):
         return None
     return JointSample(stamp_s(msg.header), positions.reshape(6, 3).copy())

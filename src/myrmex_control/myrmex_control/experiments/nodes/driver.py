@@ -24,14 +24,10 @@ from std_msgs.msg import Float64
 
 from myrmex_control.experiments.record import Recording
 from myrmex_control.experiments.spec import Setpoint
-from myrmex_control.posture import JOINT_NAMES, roll_pitch_to_quat
+from myrmex_control.posture import roll_pitch_to_quat
+from myrmex_control.posture_io import put_joint_positions, stamp_s
 
-_JOINT_INDEX = {n: k for k, n in enumerate(JOINT_NAMES)}
 _FOOT_INDEX = {f'leg{i}_foot': i - 1 for i in range(1, 7)}
-
-
-def _t(header: Any) -> float:
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
 
 
 class ExperimentDriver(Node):
@@ -140,7 +136,7 @@ class ExperimentDriver(Node):
 
     def _on_gt(self, msg: Odometry) -> None:
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        self.rec.add('gt', _t(msg.header), [p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+        self.rec.add('gt', stamp_s(msg.header), [p.x, p.y, p.z, o.x, o.y, o.z, o.w])
         if self._pub_truth_imu is not None:
             imu = Imu()
             imu.header.stamp = msg.header.stamp
@@ -150,23 +146,18 @@ class ExperimentDriver(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         o = msg.orientation
-        self.rec.add('imu', _t(msg.header), [o.x, o.y, o.z, o.w])
+        self.rec.add('imu', stamp_s(msg.header), [o.x, o.y, o.z, o.w])
 
     def _on_js(self, msg: JointState) -> None:
-        row = np.full(18, math.nan)
-        for name, pos in zip(msg.name, msg.position, strict=False):
-            k = _JOINT_INDEX.get(name)
-            if k is not None:
-                row[k] = pos
-        self.rec.add('js', _t(msg.header), row)
+        self._add_joints('js', msg)
 
     def _on_cmd(self, msg: JointState) -> None:
+        self._add_joints('cmd', msg)
+
+    def _add_joints(self, series: str, msg: JointState) -> None:
         row = np.full(18, math.nan)
-        for name, pos in zip(msg.name, msg.position, strict=False):
-            k = _JOINT_INDEX.get(name)
-            if k is not None:
-                row[k] = pos
-        self.rec.add('cmd', _t(msg.header), row)
+        put_joint_positions(msg, row)
+        self.rec.add(series, stamp_s(msg.header), row)
 
     def _on_margin(self, msg: Float64) -> None:
         self.rec.add('margin', self.now_s, [msg.data])
@@ -177,4 +168,4 @@ class ExperimentDriver(Node):
             k = _FOOT_INDEX.get(name)
             if k is not None:
                 row[k] = force
-        self.rec.add('contacts', _t(msg.header), row)
+        self.rec.add('contacts', stamp_s(msg.header), row)
