@@ -98,6 +98,11 @@ def test_non_finite_command_is_refused():
 GROUND_Z = float(MODEL.p_base_foot_stand[0, 2])  # flat ground under the level body, m
 
 
+def instant(**settings) -> GaitPlanner:
+    """A planner for the plant, whose feet are where they are commanded at once (no lead)."""
+    return GaitPlanner(MODEL, GaitConfig(lead_time=0.0, **settings))
+
+
 class Plant:
     """Feet follow the swing targets down to the flat ground; stance feet stay on it.
 
@@ -153,8 +158,7 @@ class Plant:
 
 @pytest.mark.parametrize('beta', [0.5, 0.55])
 def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta):
-    cfg = GaitConfig(duty_factors={'tripod': beta, 'ripple': 2 / 3, 'wave': 5 / 6})
-    plant = Plant(GaitPlanner(MODEL, cfg))
+    plant = Plant(instant(duty_factors={'tripod': beta, 'ripple': 2 / 3, 'wave': 5 / 6}))
     plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
     swinging = np.array([r['mask'].sum() for r in plant.log])
     assert not any(r['messages'] for r in plant.log)
@@ -179,7 +183,7 @@ def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta)
 @pytest.mark.parametrize('reference', ['stance_plane', 'lift_off'])
 def test_on_a_gradient_the_swing_aims_at_the_plane_of_the_stance_feet(reference):
     slope = math.tan(math.radians(10.0))
-    cfg = GaitConfig(touchdown_reference=reference)
+    cfg = GaitConfig(touchdown_reference=reference, lead_time=0.0)
     plant = Plant(GaitPlanner(MODEL, cfg), slope=slope)
     plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
     masks = np.array([r['mask'] for r in plant.log])
@@ -209,7 +213,7 @@ def test_ground_plane_fit_and_its_degenerate_cases():
 
 @pytest.mark.parametrize('gait', ['ripple', 'wave'])
 def test_ripple_and_wave_walks_never_lift_adjacent_legs(gait):
-    plant = Plant(GaitPlanner(MODEL, GaitConfig(gait=gait)))
+    plant = Plant(instant(gait=gait))
     end = plant.run(0.0, 6.0, (0.05, 0.01, 0.0))
     plant.run(end, 4.0, None)
     for rec in plant.log:
@@ -219,7 +223,7 @@ def test_ripple_and_wave_walks_never_lift_adjacent_legs(gait):
 
 
 def test_stale_cmd_vel_brings_a_six_leg_stance_with_feet_re_centred():
-    cfg = GaitConfig(cmd_timeout=0.3)
+    cfg = GaitConfig(cmd_timeout=0.3, lead_time=0.0)
     plant = Plant(GaitPlanner(MODEL, cfg))
     # one command at t=0, never repeated: it is honoured for cmd_timeout, then dropped
     plant.run(0.0, 6.0, (0.06, 0.0, 0.0), stamp_with_tick=False)
@@ -237,13 +241,13 @@ def test_stale_cmd_vel_brings_a_six_leg_stance_with_feet_re_centred():
 
 
 def test_zero_command_from_standing_stays_standing():
-    plant = Plant(GaitPlanner(MODEL))
+    plant = Plant(instant())
     plant.run(0.0, 1.0, (0.0, 0.0, 0.0))
     assert all(r['mode'] is GaitMode.STANDING and not r['mask'].any() for r in plant.log)
 
 
 def test_turning_on_the_spot_and_sideways_walking():
-    plant = Plant(GaitPlanner(MODEL))
+    plant = Plant(instant())
     end = plant.run(0.0, 6.0, (0.0, 0.0, 0.2))
     assert plant.yaw == pytest.approx(0.2 * 6.0, abs=0.1)
     assert math.hypot(plant.x, plant.y) < 1e-6
@@ -284,10 +288,10 @@ def test_commands_are_limited_to_speed_yaw_rate_and_stride():
 
 
 def test_gait_switch_at_runtime_lands_every_leg_before_the_new_pattern():
-    planner = GaitPlanner(MODEL)
+    planner = instant()
     plant = Plant(planner)
     end = plant.run(0.0, 2.0, (0.05, 0.0, 0.0))  # phase 1/3: legs 1, 3, 5 in the air
-    planner.configure(GaitConfig(gait='wave'))
+    planner.configure(GaitConfig(gait='wave', lead_time=0.0))
     end = plant.run(end, 8.0, (0.05, 0.0, 0.0))
     modes = [r['mode'] for r in plant.log]
     assert GaitMode.SWITCHING in modes
@@ -300,7 +304,7 @@ def test_gait_switch_at_runtime_lands_every_leg_before_the_new_pattern():
 
 
 def test_swing_targets_are_continuous_from_lift_off_to_touchdown():
-    plant = Plant(GaitPlanner(MODEL))
+    plant = Plant(instant())
     plant.run(0.0, 4.0, (0.06, 0.0, 0.1))
     pos = np.array([r['pos'] for r in plant.log])
     vel = np.array([r['vel'] for r in plant.log])
@@ -317,7 +321,7 @@ def test_swing_targets_are_continuous_from_lift_off_to_touchdown():
 
 
 def test_time_going_backwards_restarts_from_standing():
-    planner = GaitPlanner(MODEL)
+    planner = instant()
     plant = Plant(planner)
     plant.run(0.0, 1.0, (0.06, 0.0, 0.0))
     planner.step(0.5, None, None)
@@ -327,3 +331,37 @@ def test_time_going_backwards_restarts_from_standing():
 def test_measured_q_shape_is_checked():
     with pytest.raises(GaitError, match=r'measured_q: expected shape \(6, 3\)'):
         GaitPlanner(MODEL).step(0.0, None, np.zeros(18))
+
+
+def test_lead_time_targets_are_the_plan_ahead_and_after_touchdown_the_ground():
+    """With ``lead_time`` L the target of tick t is the lead-0 plan of tick t + L; past the
+    touchdown it is the landed foot carried back by the twist (fixed on the ground)."""
+    lead, dt = 0.075, 0.005
+    steps = round(lead / dt)
+    ahead = GaitPlanner(MODEL, GaitConfig(lead_time=lead))
+    plain = GaitPlanner(MODEL, GaitConfig(lead_time=0.0))
+    out_ahead, out_plain, pred = [], [], []
+    for k in range(round(4.0 / dt)):
+        t = k * dt
+        cmd = VelocityCommand(t, 0.05, 0.0, 0.1)
+        out_ahead.append(ahead.step(t, cmd, None)[0])
+        out_plain.append(plain.step(t, cmd, None)[0])
+        pred.append(plain.predicted_feet)
+    within = after = 0
+    for k in range(round(2.0 / dt), len(out_plain) - steps):
+        a, p = out_ahead[k], out_plain[k + steps]
+        for leg in np.flatnonzero(a.mask):
+            p_foot = fk(MODEL, np.where(np.arange(6)[:, None] == leg, a.position,
+                                        MODEL.q_stand))[leg]
+            if p.mask[leg]:
+                np.testing.assert_allclose(a.position[leg], p.position[leg], atol=1e-9)
+                within += 1
+            else:  # landed by t + L in the plain plan: where its foot is predicted then
+                np.testing.assert_allclose(p_foot, pred[k + steps][leg], atol=5e-4)
+                after += 1
+    assert within > 500 and after > 100
+
+
+def test_lead_time_is_validated():
+    with pytest.raises(GaitError, match=r'lead_time: must be non-negative'):
+        GaitConfig(lead_time=-0.01)

@@ -64,13 +64,15 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 
 @pytest.mark.xfail(strict=False, reason=(
     'issue 5 target not met in every run: in some runs 1-5 of ~950 samples have fewer than '
-    'three loaded feet at a tripod switch. The landing tripod ends its swing up to ~2 mm above '
-    'the ground (the body sank or tilted by more than touchdown_depth = 1 mm since lift-off: '
-    'the fusion estimate is 0.2-0.3 deg off while walking), so when the other tripod lifts the '
-    'body drops onto it. Reproduced in-process with the fusion in the loop '
-    '(experiments.closed_loop walk_flat --fusion --runs 8: 0.994-1.0 inside), not with the true '
-    'attitude; src/myrmex_control/README.md, finding 3. The bound stays as strict as the issue '
-    'states it'))
+    'three loaded feet at a tripod switch. The servos take the 75 ms period to reach each '
+    'command, so the feet trail the plan by a period and the last swing command of a leg can '
+    'be the curve up to 75 ms before touchdown, 2-5 mm above the ground, where its stance '
+    'starts; when the other tripod lifts the body drops onto it. In-process '
+    '(experiments.closed_loop walk_flat --fusion --runs 8): 0.994-1.0 inside; with '
+    'gait_planner lead_time = 0.075 s every run 1.0 and this test passed 5 of 5 runs (2 of 4 '
+    'without), but terrains B and C are about 1 deg worse, so lead_time defaults to 0; '
+    'src/myrmex_control/README.md, findings 3 and 7. The bound '
+    'stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)

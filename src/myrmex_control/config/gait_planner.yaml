@@ -17,6 +17,7 @@ gait_planner:
     settle_tolerance: 0.006          # m
     touchdown_depth: 0.001           # m, AEP below its reference height
     touchdown_reference: lift_off      # lift_off | stance_plane
+    lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9
     rate: 50.0                       # Hz
     diagnostics_period: 1.0          # s

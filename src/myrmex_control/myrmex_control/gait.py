@@ -53,11 +53,18 @@ What the posture controller must do with the two messages of one tick
 ---------------------------------------------------------------------
 
 ``gait/swing_targets`` (sensor_msgs/JointState): the three joints of every leg in swing,
-``position`` (rad) and ``velocity`` (rad/s) sampled from the joint polynomial at the tick
-time ``header.stamp``. A leg is in stance iff none of its joints is in the latest message;
-the message is sent every tick, empty when all legs stand. For a swing leg, command the
-given positions (optionally extrapolated by ``velocity * (t_now - stamp)``). The targets are
-within the joint limits (they come from the leg IK).
+``position`` (rad) and ``velocity`` (rad/s) of the plan at ``header.stamp + lead_time``,
+the tick time being ``header.stamp``: the joint polynomial, and once that time passes the
+touchdown, the AEP carried back by the twist (the landed foot, fixed on the ground).
+``lead_time`` is 0 by default (the paper: the plan at the tick). The posture controller's
+servos take one period to reach a command, so with no lead the feet trail the plan by a
+period, and at T_s = 75 ms a swing's last command is the curve up to 75 ms before the
+touchdown, millimetres above the ground, where the stance then starts; ``lead_time = T_s``
+removes that lag (see ``src/myrmex_control/README.md`` for what it does on terrain). A leg is in
+stance iff none of its joints is in the latest message; the message is sent every tick,
+empty when all legs stand. For a swing leg, command the given positions (optionally
+extrapolated by ``velocity * (t_now - stamp)``). The targets are within the joint limits
+(they come from the leg IK).
 
 ``gait/body_twist`` (geometry_msgs/TwistStamped, ``base_link``): ``linear.x, linear.y``
 (m/s) and ``angular.z`` (rad/s) of the body relative to the ground, sent every tick. Move
@@ -67,14 +74,16 @@ corrections.
 
 What it can assume about feet at the transitions:
 
-* lift-off: the first target of a swing is the solution of the foot position *measured*
-  at lift-off (PEP), with zero velocity and acceleration; the stance command of that leg
-  may lag the measurement by the servo delay, so a controller that commands stance legs
-  from its own integrator can blend from its last command over the first few ticks;
-* touchdown: the last target (sent in the last tick with ``tau < 1``) is within a few
-  micrometres of the AEP with zero velocity; from the next tick the leg is in stance and
-  its foot is wherever the leg then is: take the current joint angles as the stance
-  starting point, do not snap to a nominal position. ``AEP_z`` is slightly below the
+* lift-off: with no lead, the first target of a swing is the solution of the foot
+  position *measured* at lift-off (PEP), with zero velocity and acceleration; the stance
+  command of that leg may lag the measurement by the servo delay, so a controller that
+  commands stance legs from its own integrator can blend from its last command over the
+  first few ticks;
+* touchdown: with no lead, the last target (sent in the last tick with ``tau < 1``) is
+  within a few micrometres of the AEP with zero velocity (with a lead, the targets of the
+  last ``lead_time`` of a swing are the stance after the AEP); from the next tick the leg
+  is in stance and its foot is wherever the leg then is: take the current joint angles as
+  the stance starting point, do not snap to a nominal position. ``AEP_z`` is slightly below the
   lift-off height in ``base_link``, so on flat ground the ground stops the foot just before
   the end of its swing; on uneven ground it lands where the terrain stops it or hangs
   above a hole, and the stance legs' whole-body motion absorbs the difference;
@@ -208,6 +217,11 @@ class GaitConfig:
             :data:`TOUCHDOWN_REFERENCES`: ``lift_off`` (the PEP's height) or
             ``stance_plane`` (the plane of the measured feet on the ground at lift-off, at
             ``AEP_xy``).
+        lead_time: the swing targets of a tick are the plan this far ahead of the tick, s
+            (past the touchdown: the landed foot carried back by the twist). Set to the
+            posture controller's period, in which its servos move to each command, the feet
+            follow the plan instead of one period behind it and the last command of a swing
+            is its touchdown point; 0 (default): the plan at the tick, as in the paper.
         deadband_speed: commands below this speed count as zero, m/s.
         deadband_yaw: yaw rates below this count as zero, rad/s.
         max_step_dt: longest time step integrated at once (a stalled clock), s.
@@ -228,6 +242,7 @@ class GaitConfig:
     knots: int = 9
     touchdown_depth: float = 0.001
     touchdown_reference: str = 'lift_off'
+    lead_time: float = 0.0
     deadband_speed: float = 1e-3
     deadband_yaw: float = 1e-3
     max_step_dt: float = 0.1
@@ -248,7 +263,7 @@ class GaitConfig:
             if not (math.isfinite(value) and value > 0.0):
                 errors.append(f'{name}: must be positive and finite, got {value!r}')
         for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
-                     'deadband_yaw', 'touchdown_depth'):
+                     'deadband_yaw', 'touchdown_depth', 'lead_time'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')
@@ -619,9 +634,7 @@ class GaitPlanner:
                             lifted.append(i)
                 swing = self._swings[i]
                 if swing is not None:
-                    q, qd, _ = swing.spline.evaluate(tau)
-                    position[i] = q
-                    velocity[i] = qd / t_sw
+                    position[i], velocity[i] = self._target(i, swing, tau, t_sw)
 
             if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
                     and not self.in_swing.any()):
@@ -712,6 +725,39 @@ class GaitPlanner:
                 return swing, note
         return None, f'leg{leg + 1}: no reachable swing from PEP {np.round(pep, 4).tolist()}; ' \
                      'the leg stays in stance'
+
+    def _target(self, leg: int, swing: _Swing, tau: float,
+                t_sw: float) -> tuple[FloatArray, FloatArray]:
+        """Joint position (3,) rad and velocity (3,) rad/s the plan has ``lead_time`` ahead.
+
+        Within the swing it is the joint polynomial; past the touchdown it is the stance that
+        follows, the AEP carried back by the current twist (a ground-fixed foot), so that the
+        command of a foot that has landed moves with the ground instead of holding it.
+        """
+        from myrmex_kinematics import ik, jacobian
+
+        ahead = tau + self._active.lead_time / t_sw
+        if ahead <= 1.0:
+            q, qd, _ = swing.spline.evaluate(ahead)
+            return q, qd / t_sw
+        v = np.array([self._twist[0], self._twist[1], 0.0])
+        wz = float(self._twist[2])
+        aep = swing.curve.aep
+        p = np.array([*_planar_flow(aep[:2], -v[:2], -wz, (ahead - 1.0) * t_sw), aep[2]])
+        targets = np.asarray(self.model.p_base_foot_stand, dtype=float).copy()
+        targets[leg] = p
+        result = ik(self.model, targets)
+        q_end, _, _ = swing.spline.evaluate(1.0)
+        if not bool(result.success[leg]):
+            return q_end, np.zeros(3)
+        q_all = np.asarray(result.q)
+        J = np.asarray(jacobian(self.model, q_all))[leg]
+        pd = -v - np.cross(np.array([0.0, 0.0, wz]), p)
+        try:
+            qd = np.linalg.solve(J, pd)
+        except np.linalg.LinAlgError:
+            return q_end, np.zeros(3)
+        return q_all[leg], qd
 
     def _solve(self, leg: int, curve: SwingCurve) -> _Swing | None:
         from myrmex_kinematics import ik, jacobian

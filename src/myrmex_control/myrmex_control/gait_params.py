@@ -48,6 +48,9 @@ TABLE = ParamTable([
     ParamSpec('touchdown_reference', 'lift_off', "height the swing aims at: lift_off (the "
               "foot's own lift-off height) or stance_plane (the plane of the measured feet on "
               'the ground at lift-off)', choices=TOUCHDOWN_REFERENCES),
+    ParamSpec('lead_time', 0.0, 'swing targets are the plan this far ahead of their stamp '
+              "(s); the posture controller's period makes the feet follow the plan without the "
+              "servos' one-period lag; 0: the plan at the stamp", (0.0, 0.5)),
     ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
               (3, 50)),
     ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
@@ -75,4 +78,5 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         knots=int(values['knots']),
         touchdown_depth=float(values['touchdown_depth']),
         touchdown_reference=str(values['touchdown_reference']),
+        lead_time=float(values['lead_time']),
     )
