@@ -1,13 +1,11 @@
 """Attitude filter against synthetic IMU streams with known truth, and against ``ahrs``.
 
-Noise levels are the sensors' data-sheet figures at 100 Hz: ITG-3200 0.38 deg/s rms,
-ADXL345 ~4 mg rms, HMC5883L ~2 mG (0.2 uT) rms.
+The streams (:mod:`myrmex_control.imu_synthetic`) carry the sensors' data-sheet noise at
+100 Hz and an uncalibrated gyro bias.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
 import math
 
 import ahrs.filters
@@ -19,99 +17,24 @@ import pytest
 
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import FusionConfig, MahonyFilter, orientation_from_accel_mag
+from myrmex_control.imu_synthetic import (
+    GYRO_BIAS,
+    MAG_WORLD,
+    G,
+    impacts,
+    make_stream,
+    rocking,
+    run_filter,
+    static,
+    tilt_errors_deg,
+    vibration,
+)
 from myrmex_control.quaternion import (
     angle_between,
-    quat_conjugate,
     quat_from_euler,
-    quat_multiply,
     quat_to_matrix,
     tilt_between,
 )
-
-G = 9.80665
-# Earth field in ENU (tesla): 22 uT horizontal towards north, 40 uT down (mid latitudes).
-MAG_WORLD = np.array([0.0, 22e-6, -40e-6])
-
-
-@dataclass
-class Stream:
-    """Samples at times ``t`` (n,), truth ``q`` (n, 4) xyzw, gyro/accel/mag (n, 3)."""
-
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    gyro: NDArray[np.float64]
-    accel: NDArray[np.float64]
-    mag: NDArray[np.float64]
-
-
-def make_stream(q_of_t: Callable[[float], NDArray[np.float64]], duration: float,
-                rate: float = 100.0, bias: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                gyro_noise: float = 0.0066, accel_noise: float = 0.04,
-                mag_noise: float = 0.3e-6, seed: int = 0,
-                accel_world: Callable[[float], NDArray[np.float64]] | None = None) -> Stream:
-    """Sample an IMU moving along ``q_of_t`` (q_world_body xyzw) with bias and white noise.
-
-    The gyro is the exact body rate between samples (from the relative rotation), so the
-    stream is consistent with the truth to integration accuracy.
-    """
-    rng = np.random.default_rng(seed)
-    n = round(duration * rate)
-    dt = 1.0 / rate
-    t = np.arange(n) * dt
-    q = np.array([q_of_t(float(x)) for x in t])
-    gyro = np.zeros((n, 3))
-    for k in range(n):
-        q_next = q_of_t(float(t[k]) + dt)
-        rel = quat_multiply(quat_conjugate(q[k]), q_next)
-        if rel[3] < 0:
-            rel = -rel
-        angle = 2.0 * np.arctan2(np.linalg.norm(rel[:3]), rel[3])
-        axis = rel[:3] / np.linalg.norm(rel[:3]) if angle > 1e-12 else np.zeros(3)
-        # the rate that, integrated over the step ending at this sample, moves q[k-1] to q[k]
-        gyro[k] = axis * angle / dt
-    gyro = np.roll(gyro, 1, axis=0)
-    gyro[0] = gyro[1]
-    accel = np.zeros((n, 3))
-    mag = np.zeros((n, 3))
-    for k in range(n):
-        R = quat_to_matrix(q[k])
-        f_world = np.array([0.0, 0.0, G])
-        if accel_world is not None:
-            f_world = f_world + accel_world(float(t[k]))
-        accel[k] = R.T @ f_world
-        mag[k] = R.T @ MAG_WORLD
-    gyro = gyro + np.asarray(bias) + rng.normal(0.0, gyro_noise, (n, 3))
-    accel = accel + rng.normal(0.0, accel_noise, (n, 3))
-    mag = mag + rng.normal(0.0, mag_noise, (n, 3))
-    return Stream(t, q, gyro, accel, mag)
-
-
-def run_filter(flt: MahonyFilter, s: Stream, use_mag: bool = True) -> NDArray[np.float64]:
-    """Feed a stream sample by sample; returns the (n, 4) estimates."""
-    out = np.zeros_like(s.q)
-    dt = s.t[1] - s.t[0]
-    for k in range(len(s.t)):
-        out[k] = flt.update(s.gyro[k], s.accel[k], s.mag[k] if use_mag else None, dt)
-    return out
-
-
-def tilt_errors_deg(est: NDArray[np.float64], truth: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.degrees([tilt_between(a, b) for a, b in zip(est, truth, strict=True)])
-
-
-def static(roll: float, pitch: float, yaw: float) -> Callable[[float], NDArray[np.float64]]:
-    q = quat_from_euler(math.radians(roll), math.radians(pitch), math.radians(yaw))
-    return lambda _t: q
-
-
-def rocking(t: float) -> NDArray[np.float64]:
-    """Body rocking like a walking hexapod: +-8 deg roll, +-5 deg pitch, slow yaw drift."""
-    return quat_from_euler(math.radians(8.0) * math.sin(2 * math.pi * 0.7 * t),
-                           math.radians(5.0) * math.sin(2 * math.pi * 1.1 * t + 0.5),
-                           0.05 * t)
-
-
-BIAS = (0.02, -0.03, 0.015)  # rad/s, about 1-2 deg/s as an uncalibrated ITG-3200
 
 
 @pytest.mark.parametrize(('roll', 'pitch', 'yaw'), [
@@ -119,7 +42,7 @@ BIAS = (0.02, -0.03, 0.015)  # rad/s, about 1-2 deg/s as an uncalibrated ITG-320
     (30.0, -30.0, 10.0),
 ])
 def test_static_tilt_converges_with_bias_from_a_wrong_start(roll, pitch, yaw):
-    s = make_stream(static(roll, pitch, yaw), 40.0, bias=BIAS, seed=1)
+    s = make_stream(static(roll, pitch, yaw), 40.0, bias=GYRO_BIAS, seed=1)
     flt = MahonyFilter(q0=quat_from_euler(0.3, -0.3, 1.0))  # 17-57 deg off
     est = run_filter(flt, s)
     err = tilt_errors_deg(est, s.q)
@@ -131,8 +54,8 @@ def test_static_tilt_converges_with_bias_from_a_wrong_start(roll, pitch, yaw):
     def horizontal(b):
         b = np.asarray(b)
         return b - np.dot(b, up) * up
-    np.testing.assert_allclose(horizontal(flt.bias), horizontal(BIAS), atol=2e-3)
-    assert abs(np.dot(flt.bias - np.asarray(BIAS), up)) < 0.02  # time constant ~1/ki_mag
+    np.testing.assert_allclose(horizontal(flt.bias), horizontal(GYRO_BIAS), atol=2e-3)
+    assert abs(np.dot(flt.bias - np.asarray(GYRO_BIAS), up)) < 0.02  # time constant ~1/ki_mag
     heading = np.degrees(angle_between(est[-1], s.q[-1]))
     assert heading < 1.0
 
@@ -174,7 +97,7 @@ def test_declination_makes_world_y_true_north():
 
 
 def test_rocking_body_rms_tilt_error_below_one_degree():
-    s = make_stream(rocking, 40.0, bias=BIAS, seed=3)
+    s = make_stream(rocking, 40.0, bias=GYRO_BIAS, seed=3)
     flt = MahonyFilter()
     est = run_filter(flt, s)
     err = tilt_errors_deg(est, s.q)
@@ -182,28 +105,16 @@ def test_rocking_body_rms_tilt_error_below_one_degree():
     assert rms < 1.0, f'RMS tilt error while rocking {rms:.3f} deg'
 
 
-def _impacts(t: float) -> NDArray[np.float64]:
-    """Foot impacts: a 2 g, mostly vertical doublet (up, then down) at every step."""
-    phase = (t % 0.75) / 0.75
-    kick = np.array([4.0, -3.0, 20.0])
-    return kick if phase < 0.027 else (-kick if phase < 0.054 else np.zeros(3))
-
-
-def _vibration(t: float) -> NDArray[np.float64]:
-    """Leg vibration: 0.5 g at 37 Hz, mostly horizontal."""
-    return 5.0 * np.array([1.0, -0.7, 0.5]) * math.sin(2 * math.pi * 37.0 * t)
-
-
 PLAIN = FusionConfig(accel_tau=0.0, accel_gate_low=10.0, accel_gate_high=11.0)
 
 
-@pytest.mark.parametrize('shaking', [_impacts, _vibration])
-def test_impacts_and_vibration_do_not_tilt_the_estimate(shaking):
+@pytest.mark.parametrize('shaking', [impacts, vibration])
+def testimpacts_andvibration_do_not_tilt_the_estimate(shaking):
     """Zero-mean accelerations, as on a robot that stays where it is, must not tilt it.
 
     The world-frame low-pass and the gate remove them; the plain Mahony filter does not.
     """
-    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=shaking)
+    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=GYRO_BIAS, seed=4, accel_world=shaking)
     ours = tilt_errors_deg(run_filter(MahonyFilter(), s), s.q)
     plain = tilt_errors_deg(run_filter(MahonyFilter(PLAIN), s), s.q)
     last = s.t >= 20.0
@@ -211,17 +122,17 @@ def test_impacts_and_vibration_do_not_tilt_the_estimate(shaking):
     assert plain[last].max() > 2.0 * ours[last].max()
 
 
-def test_gating_the_raw_accelerometer_is_biased_by_vibration():
+def test_gating_the_raw_accelerometer_is_biased_byvibration():
     """Why the gate acts on the low-passed force: on raw samples it keeps only the vibration
     phases with |a| close to g, which are the ones with the largest horizontal part."""
-    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=BIAS, seed=4, accel_world=_vibration)
+    s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=GYRO_BIAS, seed=4, accel_world=vibration)
     raw_gate = tilt_errors_deg(run_filter(MahonyFilter(FusionConfig(accel_tau=0.0)), s), s.q)
     assert raw_gate[s.t >= 20.0].max() > 5.0
 
 
 def test_disturbed_magnetometer_does_not_tilt_the_estimate():
     """A field rotated 40 deg (steel nearby) moves the heading only."""
-    s = make_stream(static(10.0, 10.0, 0.0), 30.0, bias=BIAS, seed=5)
+    s = make_stream(static(10.0, 10.0, 0.0), 30.0, bias=GYRO_BIAS, seed=5)
     R = quat_to_matrix(s.q[0])
     bad = quat_to_matrix(quat_from_euler(0.7, 0.0, 0.0))
     s.mag = np.array([R.T @ (bad @ MAG_WORLD) for _ in s.t])
@@ -291,7 +202,7 @@ def _to_wxyz(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def test_matches_ahrs_mahony_imu_on_the_same_stream():
-    s = make_stream(rocking, 20.0, bias=BIAS, seed=6)
+    s = make_stream(rocking, 20.0, bias=GYRO_BIAS, seed=6)
     q0 = s.q[0]
     ref = ahrs.filters.Mahony(gyr=s.gyro, acc=s.accel, frequency=100.0, k_P=1.0, k_I=0.3,
                               q0=_to_wxyz(q0))
@@ -306,7 +217,7 @@ def test_matches_ahrs_mahony_imu_on_the_same_stream():
 
 def test_tilt_agrees_with_ahrs_madgwick_marg_and_beats_it_on_bias():
     """Madgwick has no bias state: with a biased gyro its tilt error is larger than ours."""
-    s = make_stream(rocking, 30.0, bias=BIAS, seed=7)
+    s = make_stream(rocking, 30.0, bias=GYRO_BIAS, seed=7)
     ours = run_filter(MahonyFilter(q0=s.q[0]), s)
     ref = ahrs.filters.Madgwick(gyr=s.gyro, acc=s.accel, mag=s.mag * 1e6, frequency=100.0,
                                 gain=0.1, q0=_to_wxyz(s.q[0]))
