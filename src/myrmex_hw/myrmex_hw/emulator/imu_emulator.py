@@ -19,14 +19,13 @@ import math
 import os
 import random
 import sys
-import threading
 import time
 
 import numpy as np
 
 from myrmex_hw import imu_protocol as proto
 from myrmex_hw.emulator.faults import Fault, serve_until_signalled
-from myrmex_hw.emulator.pty_link import PtyLink
+from myrmex_hw.emulator.pty_link import PtyDevice
 
 __all__ = ['ImuEmulator', 'main']
 
@@ -34,8 +33,8 @@ G = 9.80665
 EARTH_FIELD_T = np.array([0.0, 2.2e-5, -1.2e-5])  # imu_link at zero yaw: north = +y
 
 
-class ImuEmulator:
-    """Streams board frames on a pty.
+class ImuEmulator(PtyDevice):
+    """Streams board frames on a pty (:meth:`start` in a thread, :meth:`stop`).
 
     Args:
         link: optional stable symlink to the pty slave.
@@ -47,10 +46,12 @@ class ImuEmulator:
         seed: noise seed.
     """
 
+    thread_name = 'imu-emulator'
+
     def __init__(self, link: str | None = None, rate: float = 100.0, baudrate: int = proto.BAUD,
                  roll: float = 0.0, pitch: float = 0.0,
                  gyro_bias: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0) -> None:
-        self.pty = PtyLink(link)
+        super().__init__(link)
         self.rate = rate
         self.wire = proto.FRAME_LEN * 10 / baudrate
         self.roll = roll
@@ -62,13 +63,6 @@ class ImuEmulator:
         self.sent = 0
         self.vanished = 0
         self._vanish: tuple[float, float] | None = None
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    @property
-    def path(self) -> str:
-        """Device path a driver opens."""
-        return self.pty.path
 
     def inject(self, fault: Fault) -> None:
         """Add a fault (``vanish`` happens ``after`` s from now)."""
@@ -80,19 +74,6 @@ class ImuEmulator:
     def clear_faults(self) -> None:
         """Remove every fault."""
         self.faults.clear()
-
-    def start(self) -> ImuEmulator:
-        """Stream in a background thread."""
-        self._thread = threading.Thread(target=self.run, name='imu-emulator', daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop streaming and remove the pty."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        self.pty.close()
 
     def sample(self, seq: int, t_ms: int) -> proto.ImuSample:
         """The next noisy sample in counts."""

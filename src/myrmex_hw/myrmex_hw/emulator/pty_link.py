@@ -1,13 +1,16 @@
-"""A pseudo-terminal whose slave side a driver opens like a serial device."""
+"""A pseudo-terminal whose slave side a driver opens like a serial device, and the base of
+the devices emulated behind one."""
 
 from __future__ import annotations
 
 import contextlib
 import os
 from pathlib import Path
+import threading
 import tty
+from typing import Self
 
-__all__ = ['PtyLink']
+__all__ = ['PtyDevice', 'PtyLink']
 
 
 class PtyLink:
@@ -58,3 +61,43 @@ class PtyLink:
                 with contextlib.suppress(OSError):
                     os.close(fd)
         self.master = self._slave = -1
+
+
+class PtyDevice:
+    """A device emulated behind a :class:`PtyLink`, served by :meth:`run` in a thread.
+
+    Subclasses implement :meth:`run`, which returns once ``self._stop`` is set.
+
+    Args:
+        link: optional stable symlink to the pty slave.
+    """
+
+    #: Name of the serving thread.
+    thread_name = 'pty-device'
+
+    def __init__(self, link: str | Path | None = None) -> None:
+        self.pty = PtyLink(link)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def path(self) -> str:
+        """Device path a driver opens."""
+        return self.pty.path
+
+    def run(self) -> None:
+        """Serve the device until :meth:`stop` (in the calling thread)."""
+        raise NotImplementedError
+
+    def start(self) -> Self:
+        """Serve in a background thread."""
+        self._thread = threading.Thread(target=self.run, name=self.thread_name, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop serving and remove the pty."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.pty.close()

@@ -32,7 +32,7 @@ import time
 from myrmex_hw import dynamixel as dxl
 from myrmex_hw import hmi
 from myrmex_hw.emulator.faults import Fault, serve_until_signalled
-from myrmex_hw.emulator.pty_link import PtyLink
+from myrmex_hw.emulator.pty_link import PtyDevice
 from myrmex_hw.errors import DynamixelProtocolError
 
 __all__ = ['EmulatedServo', 'ServoEmulator', 'main']
@@ -82,7 +82,7 @@ class EmulatedServo:
         self.torque = True
 
 
-class ServoEmulator:
+class ServoEmulator(PtyDevice):
     """A bus of emulated servos behind one pty.
 
     Args:
@@ -96,6 +96,8 @@ class ServoEmulator:
         return_delay: Dynamixel Return Delay Time in seconds.
         seed: random seed for probabilistic faults.
     """
+
+    thread_name = 'servo-emulator'
 
     def __init__(self, protocol: str, ids: Sequence[int], baudrate: int | None = None,
                  echo: bool | None = None, link: str | None = None,
@@ -116,7 +118,7 @@ class ServoEmulator:
         self.return_delay = return_delay
         self.rng = random.Random(seed)
         self.faults: list[tuple[float, Fault]] = []
-        self.pty = PtyLink(link)
+        super().__init__(link)
         self.applied: list[tuple[float, int, int]] = []
         self.bad_frames = 0
         self.frames = 0
@@ -131,28 +133,8 @@ class ServoEmulator:
         self._frame_fate: dict[str, object] = {}
         self._vanish_at = float('inf')
         self._vanish_for = 0.0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
 
     # -- public API ---------------------------------------------------------------------
-    @property
-    def path(self) -> str:
-        """Device path a driver opens."""
-        return self.pty.path
-
-    def start(self) -> ServoEmulator:
-        """Serve in a background thread."""
-        self._thread = threading.Thread(target=self.run, name='servo-emulator', daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop serving and remove the pty."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        self.pty.close()
-
     def inject(self, fault: Fault) -> None:
         """Add a fault, active ``fault.after`` s from now."""
         with self._lock:
