@@ -8,7 +8,12 @@ import pytest
 
 from myrmex_control.experiments.analysis import analyse
 from myrmex_control.experiments.cli import _feet_fn, plan_experiment
-from myrmex_control.experiments.closed_loop import _terrain_height, main, run_closed_loop
+from myrmex_control.experiments.closed_loop import (
+    _terrain_height,
+    link_contact_means,
+    main,
+    run_closed_loop,
+)
 from myrmex_control.experiments.spec import EXPERIMENTS
 
 pytestmark = pytest.mark.integration
@@ -48,3 +53,21 @@ def test_cli_prints_one_json_line_and_refuses_unknown_nodes(capsys):
     assert lines[0]['control'] is False and lines[0]['distance_m'] > 0.4
     median, low, high = lines[2]['median_min_max']['distance_m']
     assert low <= median <= high
+
+
+def test_link_contacts_on_flat_ground_are_the_feet_carrying_the_weight():
+    from myrmex_sim.robot import load_robot_info
+    from myrmex_sim.sim import SimConfig, Simulator
+
+    with Simulator(SimConfig(scenario='flat'), load_robot_info()) as sim:
+        weight = sim.robot.total_mass() * 9.81
+        names = sim.robot.link_names
+    assert names[0] == 'base_link' and 'leg1_femur' in names
+    plan, _ = plan_experiment(EXPERIMENTS['walk_flat'])
+    run, _, schedule = plan[0]
+    rec = run_closed_loop(run, 3.0, schedule, link_contacts=True)
+    means = link_contact_means(rec, run.settle)
+    # Walking on flat ground only the tibiae (shank and foot) touch, and on average they
+    # carry the weight: the body does not accelerate over a whole gait cycle and more.
+    assert means and all(name.endswith('_tibia') for name in means)
+    assert sum(means.values()) == pytest.approx(weight, rel=0.05)

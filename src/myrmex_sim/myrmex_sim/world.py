@@ -172,6 +172,8 @@ class RobotBody:
             self.foot_links.append(links)
         self._leg_of_link = {link: leg for leg, links in enumerate(self.foot_links)
                              for link in links}
+        self._link_names = {j: name for name, j in by_link.items()}
+        self._link_names[-1] = pb.getBodyInfo(body, physicsClientId=client)[0].decode()
         # Foot tip frames: the foot link's, or where a folded foot link sat on its parent.
         identity = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
         self.tip_links: list[int] = []
@@ -318,6 +320,23 @@ class RobotBody:
             leg = leg_of(c[3])
             if leg is not None:
                 total[leg] += c[9]
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """Names of the base and every link, in pybullet's index order (base first)."""
+        return tuple(self._link_names[j] for j in sorted(self._link_names))
+
+    def link_normal_forces(self) -> dict[str, float]:
+        """Total normal contact force on each link that touches anything, N, by link name.
+
+        The forces the solver applied in the last step; a diagnostic (which links other than
+        the feet touch the terrain), not part of the sensor streams.
+        """
+        out: dict[str, float] = {}
+        for c in pb.getContactPoints(bodyA=self.body, physicsClientId=self.client):
+            name = self._link_names.get(c[3], str(c[3]))
+            out[name] = out.get(name, 0.0) + float(c[9])
+        return out
 
     def tip_positions(self) -> NDArray[np.float64]:
         """World positions of the six foot tips (``leg<i>_foot`` frames), m, ``(6, 3)``."""

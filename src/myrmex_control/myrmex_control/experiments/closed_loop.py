@@ -11,10 +11,13 @@ place to compare settings; a finding must then be confirmed with ``experiments``
 
 ``--truth-touchdown`` (diagnostic) aims every swing at the terrain's true height under its
 touchdown point instead of the lift-off height: what perfect knowledge of the ground ahead
-would give.
+would give. ``--link-contacts`` (diagnostic) adds the mean normal contact force on every
+link of the robot while walking: which links other than the feet lean on the terrain (a
+femur resting on a step, a shank against a riser).
 
     scripts/rosenv python -m myrmex_control.experiments.closed_loop terrain_a \\
-        [--no-control] [--truth-touchdown] [-p node:param:=value ...]
+        [--no-control] [--truth-touchdown] [--fusion] [--link-contacts] [--runs N] \\
+        [-p node:param:=value ...]
 """
 
 from __future__ import annotations
@@ -48,7 +51,14 @@ from myrmex_control.posture import (
     quat_to_roll_pitch,
 )
 
-__all__ = ['PLANNER_PERIOD', 'START_SPACING', 'TruthTouchdownPlanner', 'main', 'run_closed_loop']
+__all__ = [
+    'PLANNER_PERIOD',
+    'START_SPACING',
+    'TruthTouchdownPlanner',
+    'link_contact_means',
+    'main',
+    'run_closed_loop',
+]
 
 #: Tick of the planner in the loop, s (the node's default 50 Hz).
 PLANNER_PERIOD = 0.02
@@ -104,7 +114,8 @@ class TruthTouchdownPlanner(GaitPlanner):
 
 def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpoint],
                     overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                    truth_touchdown: bool = False, fusion: bool = False) -> Recording:
+                    truth_touchdown: bool = False, fusion: bool = False,
+                    link_contacts: bool = False) -> Recording:
     """Run a walking experiment's ``run`` in-process for ``run.settle + duration`` s of sim time.
 
     Args:
@@ -117,6 +128,8 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         truth_touchdown: aim each swing at the true terrain height under its touchdown point.
         fusion: feed the controller the attitude of ``imu_fusion``'s filter (default
             parameters) run on the simulated IMU, instead of the true attitude.
+        link_contacts: also record, per link of the robot, the normal contact force (N) of
+            the last physics step at every joint-state sample, as series ``link/<name>``.
 
     Returns:
         A recording with the series the experiment driver records (``gt``, ``js``, ``cmd``,
@@ -177,6 +190,10 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 rec.add('gt', t, [*gt.position, *gt.orientation])
                 rec.add('js', t, sample.position)
                 rec.add('contacts', t, sim.contacts().force)
+                if link_contacts:
+                    forces = sim.robot.link_normal_forces()
+                    for name in sim.robot.link_names:
+                        rec.add(f'link/{name}', t, [forces.get(name, 0.0)])
             if mahony is not None and sim.due('imu_rate'):
                 imu = sim.imu()
                 if imu.mag_fresh:
@@ -205,6 +222,25 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
     return rec
 
 
+def link_contact_means(rec: Recording, t0: float, floor: float = 0.05) -> dict[str, float]:
+    """Mean normal contact force (N) per link over the samples from ``t0`` (s) on.
+
+    Only links whose mean exceeds ``floor`` (N), largest first; from the ``link/<name>``
+    series of :func:`run_closed_loop` with ``link_contacts``.
+    """
+    means: dict[str, float] = {}
+    for key in rec.names():
+        if not key.startswith('link/'):
+            continue
+        t, force = rec.series(key)
+        sel = t >= t0
+        if np.any(sel):
+            mean = float(np.mean(force[sel, 0]))
+            if mean > floor:
+                means[key.removeprefix('link/')] = round(mean, 2)
+    return dict(sorted(means.items(), key=lambda kv: -kv[1]))
+
+
 def _delayed(schedule: Callable[[float], Setpoint],
              delay: float) -> Callable[[float], Setpoint]:
     return lambda t: schedule(max(0.0, t - delay))
@@ -223,6 +259,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='aim swings at the true terrain height (diagnostic)')
     parser.add_argument('--fusion', action='store_true',
                         help="the controller gets imu_fusion's estimate, not the true attitude")
+    parser.add_argument('--link-contacts', action='store_true',
+                        help='also print the mean normal contact force on every link that '
+                        'touches the terrain while walking (diagnostic)')
     parser.add_argument('--runs', type=int, default=1, metavar='N',
                         help='N runs, the k-th starting to walk k * 13 ms later (the gait meets '
                         'the terrain at another phase), and a summary line: single runs over '
@@ -249,11 +288,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             delay = START_SPACING * k
             rec = run_closed_loop(replace(run, settle=run.settle + delay), duration,
                                   _delayed(schedule, delay), overrides, args.truth_touchdown,
-                                  args.fusion)
+                                  args.fusion, args.link_contacts)
             metrics = analyse('walk', {'run': rec}, {'run': run.settle + delay}, params,
                               feet)['run']
             runs.append({k: round(float(v), 4) for k, v in metrics.items()})
-            sys.stdout.write(json.dumps({**head, 'start_delay_s': delay, **runs[-1]}) + '\n')
+            extra = ({'link_contact_mean_n': link_contact_means(rec, run.settle + delay)}
+                     if args.link_contacts else {})
+            sys.stdout.write(json.dumps({**head, 'start_delay_s': delay, **runs[-1],
+                                         **extra}) + '\n')
     except ValueError as exc:
         sys.stderr.write(f'closed_loop: {exc}\n')
         return 2
