@@ -50,7 +50,7 @@ TABLE = ParamTable([
               'the ground at lift-off)', choices=TOUCHDOWN_REFERENCES),
     ParamSpec('lead_time', 0.0, 'swing targets are the plan this far ahead of their stamp '
               "(s); the posture controller's period makes the feet follow the plan without the "
-              "servos' one-period lag; 0: the plan at the stamp", (0.0, 0.5)),
+              "servos' one-period lag; 0: the plan at the stamp", (0.0, 0.5), read_only=True),
     ParamSpec('knots', 9, "points of each swing curve solved by the IK (the paper's n_s)",
               (3, 50)),
     ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
