@@ -68,7 +68,7 @@ def test_walks_on_a_tripod_and_stops_on_six_legs_when_cmd_vel_goes_stale(rclpy_c
     walk_for(1.2)  # two cycles of 0.6 s
     walking = got['swing'][start:]
     assert len(walking) > 10
-    # a tripod in the air, or none in the double-support phases (duty factor 0.55)
+    # a tripod in the air (none only in double-support phases, with a duty factor above 0.5)
     assert all(_legs(m) in ([1, 3, 5], [2, 4, 6], []) for m in walking)
     assert {tuple(_legs(m)) for m in walking} >= {(1, 3, 5), (2, 4, 6)}
     msg = next(m for m in reversed(walking) if _legs(m))

@@ -2,7 +2,7 @@
 gait_planner:
   ros__parameters:
     gait: tripod                     # tripod | ripple | wave (switchable at runtime)
-    tripod_duty_factor: 0.55         # support fraction; > 0.5: both tripods on the ground for 75 ms
+    tripod_duty_factor: 0.5          # support fraction; > 0.5 adds a double-support phase
     ripple_duty_factor: 0.6666666666666666
     wave_duty_factor: 0.8333333333333334
     cycle_time: 1.5                  # s

@@ -229,7 +229,7 @@ class GaitConfig:
 
     gait: str = 'tripod'
     duty_factors: Mapping[str, float] = field(default_factory=lambda: {
-        'tripod': 0.55, 'ripple': 2 / 3, 'wave': 5 / 6})
+        'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6})
     cycle_time: float = 1.5
     stride_length: float = 0.1
     step_height: float = 0.03

@@ -21,7 +21,7 @@ def _duty(gait: str, default: float) -> ParamSpec:
 TABLE = ParamTable([
     ParamSpec('gait', 'tripod', 'gait pattern; a change takes effect once every leg has '
               'landed', choices=GAITS),
-    _duty('tripod', 0.55),
+    _duty('tripod', 0.5),
     _duty('ripple', MIN_DUTY_FACTOR['ripple']),
     _duty('wave', MIN_DUTY_FACTOR['wave']),
     ParamSpec('cycle_time', 1.5, 'gait cycle time T_c = T_sp + T_ip (s); a change takes '
