@@ -68,10 +68,11 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
     'command, so the feet trail the plan by a period and the last swing command of a leg can '
     'be the curve up to 75 ms before touchdown, 2-5 mm above the ground, where its stance '
     'starts; when the other tripod lifts the body drops onto it. In-process '
-    '(experiments.closed_loop walk_flat --fusion --runs 8): 0.994-1.0 inside; with '
-    'gait_planner lead_time = 0.075 s every run 1.0 and this test passed 5 of 5 runs (2 of 4 '
-    'without), but terrains B and C are about 1 deg worse, so lead_time defaults to 0; '
-    'src/myrmex_control/README.md, findings 3 and 7. The bound '
+    '(experiments.closed_loop walk_flat --fusion --runs 8): 0.998-1.0 inside, and this test '
+    'passed 2 of 5 runs. With gait_planner lead_time = 0.075 s every in-process run was 1.0 '
+    'and this test passed 3 of 4 runs (5 of 5 at duty factor 0.55), but terrains B and C are '
+    'about 1 deg worse, so lead_time defaults to 0; src/myrmex_control/README.md, findings 3 '
+    'and 7. The bound '
     'stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
