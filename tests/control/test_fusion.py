@@ -109,7 +109,7 @@ PLAIN = FusionConfig(accel_tau=0.0, accel_gate_low=10.0, accel_gate_high=11.0)
 
 
 @pytest.mark.parametrize('shaking', [impacts, vibration])
-def testimpacts_andvibration_do_not_tilt_the_estimate(shaking):
+def test_impacts_and_vibration_do_not_tilt_the_estimate(shaking):
     """Zero-mean accelerations, as on a robot that stays where it is, must not tilt it.
 
     The world-frame low-pass and the gate remove them; the plain Mahony filter does not.
@@ -122,7 +122,7 @@ def testimpacts_andvibration_do_not_tilt_the_estimate(shaking):
     assert plain[last].max() > 2.0 * ours[last].max()
 
 
-def test_gating_the_raw_accelerometer_is_biased_byvibration():
+def test_gating_the_raw_accelerometer_is_biased_by_vibration():
     """Why the gate acts on the low-passed force: on raw samples it keeps only the vibration
     phases with |a| close to g, which are the ones with the largest horizontal part."""
     s = make_stream(static(5.0, -3.0, 30.0), 30.0, bias=GYRO_BIAS, seed=4, accel_world=vibration)
@@ -172,6 +172,37 @@ def test_no_attitude_without_a_usable_accelerometer_sample():
         MahonyFilter().update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None, 0.01)
     with pytest.raises(FusionInputError, match=r'accel: cannot initialise the attitude'):
         orientation_from_accel_mag([math.nan, 0.0, 1.0])
+
+
+def test_attitude_waits_for_an_accelerometer_sample_at_rest():
+    """A falling or shaken body (|a| away from g) gives no attitude; the first sample at
+    rest does."""
+    flt = MahonyFilter()
+    with pytest.raises(FusionInputError, match=r'accel: \|a\| = 2.94 m/s\^2 is not gravity'):
+        flt.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.3 * G], None, 0.01)
+    assert flt.q is None
+    R = quat_to_matrix(quat_from_euler(0.2, -0.1, 0.0))
+    q = flt.update([0.0, 0.0, 0.0], R.T @ [0.0, 0.0, G], None, 0.01)
+    assert math.degrees(tilt_between(q, quat_from_euler(0.2, -0.1, 0.0))) < 1e-6
+
+
+def test_large_tilt_errors_teach_no_bias():
+    """Started 30 deg off, the filter learns no bias until its tilt error is below 5 deg,
+    so the start does not wind the bias up (which would tilt it for seconds afterwards)."""
+    s = make_stream(static(0.0, 0.0, 0.0), 12.0, gyro_noise=0.0, accel_noise=0.0,
+                    mag_noise=0.0)
+    flt = MahonyFilter(q0=quat_from_euler(math.radians(30.0), 0.0, 0.0))
+    est = run_filter(flt, s)
+    err = tilt_errors_deg(est, s.q)
+    big = np.flatnonzero(err > 5.0)
+    assert 50 < len(big) and big[-1] == len(big) - 1  # the error falls through 5 deg once
+    flt2 = MahonyFilter(q0=quat_from_euler(math.radians(30.0), 0.0, 0.0))
+    for k in range(len(big)):
+        flt2.update(s.gyro[k], s.accel[k], s.mag[k], 0.01)
+        assert np.all(flt2.bias == 0.0)
+    # with no bias to learn, what it learns after is only the end of the transient
+    assert np.linalg.norm(flt.bias) < math.radians(0.5)
+    assert err[-1] < 0.1
 
 
 def test_gap_reinitialises_attitude_and_keeps_bias():

@@ -30,7 +30,9 @@ not positive and finite, raises :class:`~myrmex_control.errors.FusionInputError`
 state unchanged; a non-finite or zero accelerometer or magnetometer sample is skipped (the
 update runs without it, ``FusionStatus`` says so); a ``dt`` longer than ``max_dt`` (a gap in
 the stream) re-initialises the attitude from the accelerometer and magnetometer and keeps the
-bias estimate.
+bias estimate. The attitude starts only from an accelerometer sample close to gravity
+(``accel_gate_low``), and tilt errors above 5 degrees (a fall, a push, the start) teach the
+bias nothing, so that a transient cannot wind it up.
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 STANDARD_GRAVITY = 9.80665
 HEADING_LEARN_LIMIT = math.sin(math.radians(5.0))  # larger heading errors teach no bias
+TILT_LEARN_LIMIT = math.sin(math.radians(5.0))  # larger tilt errors teach no bias
 
 
 @dataclass(frozen=True)
@@ -307,6 +310,11 @@ class MahonyFilter:
             if not accel_ok:
                 msg = 'accel: no usable sample to initialise the attitude from'
                 raise FusionInputError(msg)
+            assert a is not None
+            if abs(_norm(a) - cfg.gravity) > cfg.accel_gate_low * cfg.gravity:
+                msg = (f'accel: |a| = {_norm(a):.2f} m/s^2 is not gravity (the body is '
+                       'accelerating): no attitude yet')
+                raise FusionInputError(msg)
             self.q = orientation_from_accel_mag(a, m if mag_ok else None,  # type: ignore[arg-type]
                                                 cfg.declination)
             self.status = FusionStatus(initialized=True, reinitialized=True,
@@ -318,6 +326,7 @@ class MahonyFilter:
         up_est = R[2]  # the world vertical seen in the body frame
         error = np.zeros(3)
         heading_error = np.zeros(3)
+        learn_tilt = True
         learn_heading = False
         weight = 0.0
         if accel_ok:
@@ -338,6 +347,9 @@ class MahonyFilter:
                 f = self._accel_lp
                 e_world = np.array([float(f[1]), -float(f[0]), 0.0]) / norm_a
                 error += weight * (R.T @ e_world)
+                # A large tilt error is a transient (start, fall, push), not bias: learning
+                # from it winds the bias up, which then tilts the estimate for seconds.
+                learn_tilt = _norm(e_world) < TILT_LEARN_LIMIT
         mag_used = False
         mag_rejected = m is not None and not mag_ok
         if mag_ok:
@@ -363,7 +375,8 @@ class MahonyFilter:
         # is vertical now but tilts with the body later, a bias learnt from a lagging or
         # disturbed field would otherwise turn into a tilt error.
         if cfg.ki > 0.0 or cfg.ki_mag > 0.0:
-            db = cfg.ki * error + (cfg.ki_mag * heading_error if learn_heading else 0.0)
+            db = ((cfg.ki * error if learn_tilt else 0.0)
+                  + (cfg.ki_mag * heading_error if learn_heading else 0.0))
             self.bias = np.clip(self.bias - db * dt, -cfg.bias_limit, cfg.bias_limit)
         omega = w - self.bias + cfg.kp * (error + heading_error)
         q = quat_multiply(self.q, quat_from_rotvec(omega * dt))

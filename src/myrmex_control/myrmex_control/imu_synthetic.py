@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import FusionInputError
 from .fusion import MahonyFilter
 from .quaternion import (
     quat_conjugate,
@@ -109,11 +110,19 @@ def make_stream(q_of_t: Attitude, duration: float, rate: float = 100.0,
 
 
 def run_filter(flt: MahonyFilter, s: Stream, use_mag: bool = True) -> FloatArray:
-    """Feed ``s`` to ``flt`` sample by sample; returns the (n, 4) xyzw estimates."""
-    out = np.zeros_like(s.q)
+    """Feed ``s`` to ``flt`` sample by sample; returns the (n, 4) xyzw estimates.
+
+    Rows are NaN for the samples before the filter has an attitude (it refuses to start
+    from an accelerometer sample that is not gravity, as the node skips them).
+    """
+    out = np.full_like(s.q, np.nan)
     dt = float(s.t[1] - s.t[0])
     for k in range(len(s.t)):
-        out[k] = flt.update(s.gyro[k], s.accel[k], s.mag[k] if use_mag else None, dt)
+        try:
+            out[k] = flt.update(s.gyro[k], s.accel[k], s.mag[k] if use_mag else None, dt)
+        except FusionInputError:
+            if flt.q is not None:
+                raise
     return out
 
 
