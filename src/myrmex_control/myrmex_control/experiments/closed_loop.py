@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from myrmex_control import fusion_params, gait_params, posture_params
 from myrmex_control.bringup.graph import parse_override
+from myrmex_control.errors import FusionInputError
 from myrmex_control.experiments.analysis import analyse, rotation_from_quats
 from myrmex_control.experiments.record import Recording
 from myrmex_control.experiments.spec import EXPERIMENTS, NO_CONTROL, Run, Setpoint
@@ -198,10 +199,14 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 imu = sim.imu()
                 if imu.mag_fresh:
                     mag, mag_t = imu.mag, t
-                q_imu = mahony.update(imu.gyro, imu.accel,
-                                      mag if t - mag_t <= mag_timeout else None,
-                                      1.0 / sim_cfg.imu_rate)
-                attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q_imu)))
+                try:
+                    q_imu = mahony.update(imu.gyro, imu.accel,
+                                          mag if t - mag_t <= mag_timeout else None,
+                                          1.0 / sim_cfg.imu_rate)
+                except FusionInputError:
+                    pass  # no attitude yet (the node skips the sample the same way)
+                else:
+                    attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q_imu)))
             if k % plan_every == 0:
                 sp = schedule(t)
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
