@@ -187,15 +187,15 @@ def test_attitude_waits_for_an_accelerometer_sample_at_rest():
 
 
 def test_large_tilt_errors_teach_no_bias():
-    """Started 30 deg off, the filter learns no bias until its tilt error is below 5 deg,
+    """Started 30 deg off, the filter learns no bias until its tilt error is below 10 deg,
     so the start does not wind the bias up (which would tilt it for seconds afterwards)."""
     s = make_stream(static(0.0, 0.0, 0.0), 12.0, gyro_noise=0.0, accel_noise=0.0,
                     mag_noise=0.0)
     flt = MahonyFilter(q0=quat_from_euler(math.radians(30.0), 0.0, 0.0))
     est = run_filter(flt, s)
     err = tilt_errors_deg(est, s.q)
-    big = np.flatnonzero(err > 5.0)
-    assert 50 < len(big) and big[-1] == len(big) - 1  # the error falls through 5 deg once
+    big = np.flatnonzero(err > 10.0)
+    assert 50 < len(big) and big[-1] == len(big) - 1  # the error falls through 10 deg once
     flt2 = MahonyFilter(q0=quat_from_euler(math.radians(30.0), 0.0, 0.0))
     for k in range(len(big)):
         flt2.update(s.gyro[k], s.accel[k], s.mag[k], 0.01)

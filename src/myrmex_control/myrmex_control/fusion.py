@@ -31,7 +31,7 @@ state unchanged; a non-finite or zero accelerometer or magnetometer sample is sk
 update runs without it, ``FusionStatus`` says so); a ``dt`` longer than ``max_dt`` (a gap in
 the stream) re-initialises the attitude from the accelerometer and magnetometer and keeps the
 bias estimate. The attitude starts only from an accelerometer sample close to gravity
-(``accel_gate_low``), and tilt errors above 5 degrees (a fall, a push, the start) teach the
+(``accel_gate_low``), and tilt errors above 10 degrees (a fall, a push, the start) teach the
 bias nothing, so that a transient cannot wind it up.
 """
 
@@ -64,7 +64,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 STANDARD_GRAVITY = 9.80665
 HEADING_LEARN_LIMIT = math.sin(math.radians(5.0))  # larger heading errors teach no bias
-TILT_LEARN_LIMIT = math.sin(math.radians(5.0))  # larger tilt errors teach no bias
+TILT_LEARN_LIMIT = math.sin(math.radians(10.0))  # larger tilt errors teach no bias
 
 
 @dataclass(frozen=True)
