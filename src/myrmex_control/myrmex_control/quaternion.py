@@ -21,6 +21,7 @@ __all__ = [
     'quat_multiply',
     'quat_to_euler',
     'quat_to_matrix',
+    'quats_to_euler',
     'tilt_between',
 ]
 
@@ -106,8 +107,19 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> FloatArray:
     ])
 
 
+def quats_to_euler(q: ArrayLike) -> FloatArray:
+    """``(..., 3)`` roll, pitch, yaw in rad, ``R(q) = Rz(yaw) Ry(pitch) Rx(roll)``, of
+    ``(..., 4)`` quaternions ``(x, y, z, w)``."""
+    R = quat_to_matrix(q)
+    out: FloatArray = np.stack([np.arctan2(R[..., 2, 1], R[..., 2, 2]),
+                                np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0)),
+                                np.arctan2(R[..., 1, 0], R[..., 0, 0])], axis=-1)
+    return out
+
+
 def quat_to_euler(q: ArrayLike) -> tuple[float, float, float]:
-    """``(roll, pitch, yaw)`` in rad with ``R(q) = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    """``(roll, pitch, yaw)`` in rad with ``R(q) = Rz(yaw) Ry(pitch) Rx(roll)``, of one
+    ``(4,)`` quaternion: :func:`quats_to_euler` in scalar floats (the controller's path)."""
     R = quat_to_matrix(q)
     roll = math.atan2(R[2, 1], R[2, 2])
     pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))

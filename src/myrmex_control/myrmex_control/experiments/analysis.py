@@ -25,7 +25,7 @@ from myrmex_control.experiments.metrics import (
 )
 from myrmex_control.experiments.record import Recording
 from myrmex_control.experiments.spec import DEG, STEP_AXES, STEP_COUNT, T_S, step_phase
-from myrmex_control.quaternion import quat_to_matrix
+from myrmex_control.quaternion import quat_to_matrix, quats_to_euler
 
 __all__ = ['CONTACT_N', 'analyse', 'attitude_series', 'rotation_from_quats']
 
@@ -52,8 +52,7 @@ def attitude_series(rec: Recording, t0: float) -> tuple[FloatArray, FloatArray, 
 def yaw_series(rec: Recording) -> FloatArray:
     """Ground-truth yaw (N,) rad, unwrapped."""
     _, gt = rec.series('gt')
-    R = rotation_from_quats(gt[:, 3:7])
-    return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    return np.unwrap(quats_to_euler(gt[:, 3:7])[:, 2])
 
 
 def margin_series(rec: Recording, feet_fn: FeetFn) -> tuple[FloatArray, FloatArray]:

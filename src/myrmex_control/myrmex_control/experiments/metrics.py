@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myrmex_control.posture import support_margin
-from myrmex_control.quaternion import quat_to_matrix
+from myrmex_control.quaternion import quats_to_euler
 
 __all__ = [
     'attitude_from_quats',
@@ -28,9 +28,7 @@ FloatArray = NDArray[np.float64]
 
 def attitude_from_quats(quats: FloatArray) -> FloatArray:
     """Roll and pitch (N, 2) rad (ZYX Euler angles) from quaternions (N, 4) in (x, y, z, w)."""
-    R = quat_to_matrix(np.asarray(quats, dtype=float).reshape(-1, 4))
-    return np.column_stack([np.arctan2(R[:, 2, 1], R[:, 2, 2]),
-                            np.arcsin(np.clip(-R[:, 2, 0], -1.0, 1.0))])
+    return quats_to_euler(np.asarray(quats, dtype=float).reshape(-1, 4))[:, :2]
 
 
 def p95_abs_deg(values: FloatArray) -> float:
