@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 import myrmex_kinematics as mk
 
-__all__ = ['fk', 'ik', 'stance_joint_rates', 'stance_step']
+__all__ = ['fk', 'ik', 'skew', 'stance_joint_rates', 'stance_step']
 
 FloatArray = NDArray[np.float64]
 
@@ -25,6 +25,11 @@ def fk(model: Any, q: FloatArray) -> FloatArray:
 def ik(model: Any, p_base_foot: FloatArray) -> Any:
     """Leg IK of foot positions (6, 3) m; an ``IKResult`` (``q``, ``success``, ``reason``)."""
     return mk.ik(model, p_base_foot)
+
+
+def skew(v: FloatArray) -> FloatArray:
+    """Cross-product matrix (3, 3) of a vector (3,): ``skew(a) @ b == a x b``."""
+    return mk.skew(v)
 
 
 def stance_joint_rates(model: Any, q: FloatArray, stance: NDArray[np.bool_], v_base: FloatArray,

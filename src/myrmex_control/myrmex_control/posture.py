@@ -312,8 +312,7 @@ def _rotvec(w: FloatArray) -> FloatArray:
     th = float(np.linalg.norm(w))
     if th < 1e-12:
         return np.eye(3)
-    k = w / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    K = _kin.skew(w / th)
     R: FloatArray = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
     return R
 
@@ -324,7 +323,7 @@ def _ground_motion(v: FloatArray, w: FloatArray, dt: float) -> tuple[FloatArray,
     the exact solution of ``pdot = -v - w x p``."""
     Rt = _rotvec(w * dt).T
     th = float(np.linalg.norm(w)) * dt
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    W = _kin.skew(w)
     if th < 1e-9:
         J = dt * np.eye(3) - 0.5 * dt * dt * W
     else:
@@ -579,15 +578,15 @@ class PostureCore:
                     f'(roll error {math.degrees(e_roll):.2f} deg, pitch error '
                     f'{math.degrees(e_pitch):.2f} deg, height {ref_h:.3f} m)')
 
-        # The corrections of this tick, accumulated for the legs in swing.
+        # The corrections of this tick, accumulated for the legs that were already in swing
+        # (a leg lifting off now starts from the identity).
         A, b = (state.correction[0].copy(), state.correction[1].copy())
-        lifted = swing & ~state.swing_mask
-        A[~swing], b[~swing] = np.eye(3), 0.0
+        still_swinging = swing & state.swing_mask
+        A[~still_swinging], b[~still_swinging] = np.eye(3), 0.0
         if cfg.swing_correction and frac > 0.0:
             Rt, c = _ground_motion(v_corr * frac, w_corr * frac, dt)
-            A[swing] = Rt @ A[swing]
-            b[swing] = b[swing] @ Rt.T + c
-        A[lifted], b[lifted] = np.eye(3), 0.0
+            A[still_swinging] = Rt @ A[still_swinging]
+            b[still_swinging] = b[still_swinging] @ Rt.T + c
 
         # LTP: swing legs follow the planner, clamped to the joint limits.
         clamped: list[str] = []
