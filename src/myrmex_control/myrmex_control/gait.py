@@ -94,6 +94,7 @@ What it can assume about feet at the transitions:
 from __future__ import annotations
 
 from collections.abc import Mapping
+import contextlib
 from dataclasses import dataclass, field, replace
 import enum
 import math
@@ -747,17 +748,14 @@ class GaitPlanner:
         targets = np.asarray(self.model.p_base_foot_stand, dtype=float).copy()
         targets[leg] = p
         result = ik(self.model, targets)
-        q_end, _, _ = swing.spline.evaluate(1.0)
-        if not bool(result.success[leg]):
-            return q_end, np.zeros(3)
-        q_all = np.asarray(result.q)
-        J = np.asarray(jacobian(self.model, q_all))[leg]
-        pd = -v - np.cross(np.array([0.0, 0.0, wz]), p)
-        try:
-            qd = np.linalg.solve(J, pd)
-        except np.linalg.LinAlgError:
-            return q_end, np.zeros(3)
-        return q_all[leg], qd
+        if bool(result.success[leg]):
+            q_all = np.asarray(result.q)
+            J = np.asarray(jacobian(self.model, q_all))[leg]
+            pd = -v - np.cross(np.array([0.0, 0.0, wz]), p)
+            with contextlib.suppress(np.linalg.LinAlgError):
+                return q_all[leg], np.linalg.solve(J, pd)
+        q_end, _, _ = swing.spline.evaluate(1.0)  # out of reach: hold the AEP
+        return q_end, np.zeros(3)
 
     def _solve(self, leg: int, curve: SwingCurve) -> _Swing | None:
         from myrmex_kinematics import ik, jacobian

@@ -169,7 +169,7 @@ def _zigzag(u: NDArray[np.floating[Any]], segment: float, slope: float,
     knots = [0.0]
     for _ in range(n):
         level = round(knots[-1] / rise)
-        up = True if level <= 0 else False if level >= 2 else bool(rng.integers(2))
+        up = level <= 0 or (level < 2 and bool(rng.integers(2)))
         knots.append(knots[-1] + (rise if up else -rise))
     profile: NDArray[np.float64] = np.interp(u, np.arange(n + 1) * segment, np.array(knots))
     return profile

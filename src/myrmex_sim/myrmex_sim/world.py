@@ -174,6 +174,8 @@ class RobotBody:
                              for link in links}
         self._link_names = {j: name for name, j in by_link.items()}
         self._link_names[-1] = pb.getBodyInfo(body, physicsClientId=client)[0].decode()
+        #: Names of the base and every link, in pybullet's index order (base first).
+        self.link_names = tuple(self._link_names[j] for j in sorted(self._link_names))
         # Foot tip frames: the foot link's, or where a folded foot link sat on its parent.
         identity = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
         self.tip_links: list[int] = []
@@ -320,11 +322,6 @@ class RobotBody:
             leg = leg_of(c[3])
             if leg is not None:
                 total[leg] += c[9]
-
-    @property
-    def link_names(self) -> tuple[str, ...]:
-        """Names of the base and every link, in pybullet's index order (base first)."""
-        return tuple(self._link_names[j] for j in sorted(self._link_names))
 
     def link_normal_forces(self) -> dict[str, float]:
         """Total normal contact force on each link that touches anything, N, by link name.

@@ -186,8 +186,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 js = JointSample(t, sample.position.reshape(6, 3).copy())
                 gt = sim.ground_truth()
                 if mahony is None:
-                    attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in
-                                                                    gt.orientation)))
+                    attitude = _attitude(t, gt.orientation)
                 rec.add('gt', t, [*gt.position, *gt.orientation])
                 rec.add('js', t, sample.position)
                 rec.add('contacts', t, sim.contacts().force)
@@ -206,7 +205,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 except FusionInputError:
                     pass  # no attitude yet (the node skips the sample the same way)
                 else:
-                    attitude = ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q_imu)))
+                    attitude = _attitude(t, q_imu)
             if k % plan_every == 0:
                 sp = schedule(t)
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
@@ -225,6 +224,11 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                     rec.add('attitude_error', t, [cmd.roll_error, cmd.pitch_error])
             sim.step()
     return rec
+
+
+def _attitude(t: float, q: Any) -> ImuAttitude:
+    """The controller's attitude input at ``t`` (s) from a quaternion (x, y, z, w)."""
+    return ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q)))
 
 
 def link_contact_means(rec: Recording, t0: float, floor: float = 0.05) -> dict[str, float]:
