@@ -176,7 +176,17 @@ def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta)
     stride = 0.06 * t_sp
     assert offset.max() < 0.5 * stride + 1e-3
     assert offset[:150].max() < 0.5 * stride + 1e-3  # the first cycle too
-    # every foot lands on the ground, touchdown_depth below it (the plant stops it there)
+    # every foot lands at its lift-off height (touchdown_depth 0): the last target of a swing,
+    # at tau < 1, lies micrometres above the AEP, so a foot may rise that much per step
+    steps = 9.0 / 1.5
+    assert np.all(feet[-1, :, 2] >= GROUND_Z - 1e-9)
+    np.testing.assert_allclose(feet[-1, :, 2], GROUND_Z, atol=1e-5 * steps)
+
+
+def test_with_a_touchdown_depth_the_ground_stops_every_foot_on_it():
+    plant = Plant(instant(touchdown_depth=0.001))
+    plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
+    feet = np.array([r['feet'] for r in plant.log])
     np.testing.assert_allclose(feet[-1, :, 2], GROUND_Z, atol=1e-9)
 
 

@@ -63,17 +63,16 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met in every run: in some runs 1-5 of ~950 samples have fewer than '
-    'three loaded feet at a tripod switch. The servos take the 75 ms period to reach each '
-    'command, so the feet trail the plan by a period and the last swing command of a leg can '
-    'be the curve up to 75 ms before touchdown, 2-5 mm above the ground, where its stance '
-    'starts; when the other tripod lifts the body drops onto it. In-process '
-    '(experiments.closed_loop walk_flat --fusion --runs 8): 0.998-1.0 inside, and this test '
-    'passed 2 of 5 runs. With gait_planner lead_time = 0.075 s every in-process run was 1.0 '
-    'and this test passed 3 of 4 runs (5 of 5 at duty factor 0.55), but terrains B and C are '
-    'about 1 deg worse, so lead_time defaults to 0; src/myrmex_control/README.md, findings 3 '
-    'and 7. The bound '
-    'stays as strict as the issue states it'))
+    'issue 5 target not met in every run: in some runs 1-5 of ~1000 samples have fewer than '
+    'three loaded feet at a tripod switch. With stiff position servos a landing foot a '
+    'millimetre off the ground either lets the body drop onto it (the servos take the 75 ms '
+    'period to reach a command, so the last swing command can be the curve up to 75 ms '
+    'before touchdown, mm above the ground) or, aimed below the ground, lifts the body off '
+    'the other tripod. In-process (experiments.closed_loop walk_flat --fusion --runs 24) 19 '
+    'of 24 runs stay inside; this test passed 4 of 13 runs (1 of 8 with gait_planner '
+    'touchdown_depth 1 mm, the default before). lead_time = 0.075 s mends flat ground but '
+    'makes terrains B and C about 1 deg worse; src/myrmex_control/README.md, findings 3, 7 '
+    'and 9. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)

@@ -15,7 +15,7 @@ gait_planner:
     cmd_timeout: 0.5                 # s
     joint_states_timeout: 0.2        # s
     settle_tolerance: 0.006          # m
-    touchdown_depth: 0.001           # m, AEP below its reference height
+    touchdown_depth: 0.0             # m, AEP below its reference height
     touchdown_reference: lift_off      # lift_off | stance_plane
     lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9

@@ -83,10 +83,11 @@ What it can assume about feet at the transitions:
   within a few micrometres of the AEP with zero velocity (with a lead, the targets of the
   last ``lead_time`` of a swing are the stance after the AEP); from the next tick the leg
   is in stance and its foot is wherever the leg then is: take the current joint angles as
-  the stance starting point, do not snap to a nominal position. ``AEP_z`` is slightly below the
-  lift-off height in ``base_link``, so on flat ground the ground stops the foot just before
-  the end of its swing; on uneven ground it lands where the terrain stops it or hangs
-  above a hole, and the stance legs' whole-body motion absorbs the difference;
+  the stance starting point, do not snap to a nominal position. By default ``AEP_z`` is the
+  lift-off height in ``base_link`` (``touchdown_depth`` 0), so on flat ground the foot
+  lands on the ground the other feet stand on; on uneven ground it lands where the terrain
+  stops it or hangs above a hole, and the stance legs' whole-body motion absorbs the
+  difference;
 * there is never a tick with fewer stance legs than the pattern allows (three for the
   tripod) and never two adjacent legs in swing.
 """
@@ -211,9 +212,9 @@ class GaitConfig:
         settle_tolerance: a foot this close to its neutral point (horizontally) needs no
             re-centring step when stopping, m.
         knots: samples of the swing curve solved by the IK (the paper's n_s).
-        touchdown_depth: the AEP lies this far below its reference height, so that the ground
-            stops and loads the foot at the end of its swing instead of the foot arriving
-            unloaded (servo lag, a foot a millimetre high), m.
+        touchdown_depth: the AEP lies this far below its reference height, m; 0 by default:
+            with stiff position servos a foot aimed below the ground lifts the body when it
+            lands (1 mm made it hop at tripod switches on flat ground).
         touchdown_reference: the AEP's reference height, one of
             :data:`TOUCHDOWN_REFERENCES`: ``lift_off`` (the PEP's height) or
             ``stance_plane`` (the plane of the measured feet on the ground at lift-off, at
@@ -241,7 +242,7 @@ class GaitConfig:
     cmd_timeout: float = 0.5
     settle_tolerance: float = 0.006
     knots: int = 9
-    touchdown_depth: float = 0.001
+    touchdown_depth: float = 0.0
     touchdown_reference: str = 'lift_off'
     lead_time: float = 0.0
     deadband_speed: float = 1e-3

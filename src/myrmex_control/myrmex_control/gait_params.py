@@ -42,8 +42,9 @@ TABLE = ParamTable([
               "lift-off points (the planner's own estimate is used) (s)", (0.01, 10.0)),
     ParamSpec('settle_tolerance', 0.006, 'when stopping, a foot this close to its neutral '
               'point (horizontally) is not re-placed (m)', (0.001, 0.05)),
-    ParamSpec('touchdown_depth', 0.001, 'the swing ends this far below its reference height '
-              '(touchdown_reference), so that the ground stops and loads the foot (m)',
+    ParamSpec('touchdown_depth', 0.0, 'the swing ends this far below its reference height '
+              '(touchdown_reference); a foot aimed below the ground lifts the body as it '
+              'lands (m)',
               (0.0, 0.02)),
     ParamSpec('touchdown_reference', 'lift_off', "height the swing aims at: lift_off (the "
               "foot's own lift-off height) or stance_plane (the plane of the measured feet on "
