@@ -69,8 +69,9 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
     'period to reach a command, so the last swing command can be the curve up to 75 ms '
     'before touchdown, mm above the ground) or, aimed below the ground, lifts the body off '
     'the other tripod. In-process (experiments.closed_loop walk_flat --fusion --runs 24) 19 '
-    'of 24 runs stay inside; this test passed 4 of 13 runs (1 of 8 with gait_planner '
-    'touchdown_depth 1 mm, the default before). lead_time = 0.075 s mends flat ground but '
+    'of 24 runs stay inside; this test passed 7 of 8 runs since every tick waits for the '
+    'inputs of its own time (4 of 13 before, 1 of 8 with gait_planner touchdown_depth 1 '
+    'mm as well). lead_time = 0.075 s mends flat ground but '
     'makes terrains B and C about 1 deg worse; src/myrmex_control/README.md, findings 3, 7 '
     'and 9. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
@@ -108,3 +109,35 @@ def test_six_leg_platform_attitude_back_within_1_deg_2_s_after_each_stop(launch_
     metrics = analyse('platform', {'six': driver.rec}, {'six': 0.0},
                       {'stop': stops[-1], 'stops': stops})['six']
     assert metrics['worst_error_2s_after_stop_deg'] <= 1.0, metrics
+
+
+def test_in_lockstep_every_tick_uses_the_inputs_of_its_own_time(launch_nodes, rclpy_context):
+    """wait_for_inputs: the controller's sensor inputs are the samples at or just before the
+    tick (imu/data and joint_states at 100 Hz, so less than 10 ms old) and the planner's its
+    latest tick (50 Hz, less than 20 ms), however slowly imu_fusion or the planner run."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
+                         wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
+    records: list[Any] = []
+    probe = rclpy_context.node('tick_inputs_probe')
+    probe.create_subscription(DiagnosticStatus, 'posture/tick_inputs', records.append,
+                              QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+    settle = 1.0
+
+    def schedule(t: float) -> Setpoint:
+        return walk()(t - settle) if t >= settle else Setpoint(cmd_vel=(0.0, 0.0, 0.0))
+
+    drive(rclpy_context, graph, schedule, settle + 3.0)
+    ages: dict[str, list[float]] = {}
+    for rec in records:
+        stamps = {kv.key: kv.value for kv in rec.values}
+        if stamps['swing_targets'] == 'none':
+            continue  # before the planner is heard, only the sensors are waited for
+        for key in ('imu', 'joint_states', 'swing_targets', 'body_twist'):
+            ages.setdefault(key, []).append((int(rec.message) - int(stamps[key])) * 1e-9)
+    assert len(ages['imu']) >= 40, f'{len(records)} ticks recorded'
+    for key, bound in (('imu', 0.01), ('joint_states', 0.01), ('swing_targets', 0.02),
+                       ('body_twist', 0.02)):
+        assert 0.0 <= min(ages[key]) and max(ages[key]) < bound, (key, max(ages[key]))

@@ -17,6 +17,7 @@ posture_controller:
     joint_states_timeout: 0.1
     gait_timeout: 0.5
     body_pose_timeout: 0.0
-    wait_for_inputs: 0.0     # s of wall time a tick may wait for stale inputs (lockstep sim)
+    wait_for_inputs: 0.0     # s of wall time a tick may wait for its inputs (lockstep sim)
+    wait_max_age: 0.01       # s; inputs this old are waited for (the sample period)
     max_backoff: 4
     swing_correction: true   # carry attitude/height corrections into the swing targets

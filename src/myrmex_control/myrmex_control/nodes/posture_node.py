@@ -10,9 +10,11 @@ Subscribes ``imu/data`` (sensor QoS with a history of 200), ``joint_states`` (se
 A tick runs on a timer of period ``period`` on the node clock (sim time under
 ``use_sim_time``), or, with ``tick_source: imu``, on every ``imu/data`` sample (for a control
 rate equal to the IMU rate with the least latency). The clock is read once per tick. With
-``wait_for_inputs`` > 0 a timer tick whose ``imu/data`` or ``joint_states`` is stale waits up
-to that many wall seconds for them (meant for the simulator's lockstep mode, where sim time
-stands still until the tick's command); its stamp stays the tick time.
+``wait_for_inputs`` > 0 a timer tick whose newest ``imu/data`` or ``joint_states`` is
+``wait_max_age`` old or older (a sample period behind the tick) waits up to that many wall
+seconds for the samples of its own time, then runs with what it has (meant for the
+simulator's lockstep mode, where sim time stands still until the tick's command); its stamp
+stays the tick time.
 """
 
 from __future__ import annotations
@@ -133,10 +135,12 @@ class PostureControllerNode(Node):
     def _on_swing(self, msg: JointState) -> None:
         self._latest['swing_targets'] = posture_io.swing_targets(msg)
         self._stamps_ns['swing_targets'] = posture_io.stamp_ns(msg.header)
+        self._retry_pending()
 
     def _on_twist(self, msg: TwistStamped) -> None:
         self._latest['body_twist'] = posture_io.body_twist(msg)
         self._stamps_ns['body_twist'] = posture_io.stamp_ns(msg.header)
+        self._retry_pending()
 
     def _on_pose(self, msg: PoseStamped) -> None:
         sample = posture_io.body_pose(msg)
@@ -155,7 +159,7 @@ class PostureControllerNode(Node):
         if self._pending is not None:
             self._tick(self._pending[0])  # the previous tick waited a whole period: run it
             self._pending = None
-        if wait > 0.0 and not self._inputs_fresh(now.nanoseconds * 1e-9):
+        if wait > 0.0 and not self._inputs_current(now.nanoseconds):
             # Under lockstep the sim holds its time until this tick's command, so waiting a
             # little (wall time) for imu/data or joint_states of this tick costs nothing and
             # keeps the result independent of how fast the other processes run.
@@ -164,13 +168,18 @@ class PostureControllerNode(Node):
             return
         self._tick(now)
 
-    def _inputs_fresh(self, t: float) -> bool:
-        cfg = self._core.config
-        for key, timeout in (('imu', cfg.imu_timeout),
-                             ('joint_states', cfg.joint_states_timeout)):
-            sample = self._latest[key]
-            if sample is None or (timeout > 0.0 and t - sample.stamp > timeout):
+    def _inputs_current(self, t_ns: int) -> bool:
+        max_age_ns = round(float(self._params['wait_max_age']) * 1e9)
+        for key in ('imu', 'joint_states'):
+            stamp = self._stamps_ns[key]
+            if stamp is None or t_ns - stamp >= max_age_ns:
                 return False
+        gait_age_ns = round(float(self._params['wait_gait_max_age']) * 1e9)
+        if gait_age_ns > 0:
+            for key in ('swing_targets', 'body_twist'):
+                stamp = self._stamps_ns[key]
+                if stamp is not None and t_ns - stamp >= gait_age_ns:
+                    return False
         return True
 
     def _retry_pending(self) -> None:
@@ -178,7 +187,7 @@ class PostureControllerNode(Node):
             self._wait_timer.cancel()
             return
         now, deadline = self._pending
-        if self._inputs_fresh(now.nanoseconds * 1e-9) or time.monotonic() >= deadline:
+        if self._inputs_current(now.nanoseconds) or time.monotonic() >= deadline:
             self._pending = None
             self._wait_timer.cancel()
             self._tick(now)
