@@ -19,5 +19,6 @@ posture_controller:
     body_pose_timeout: 0.0
     wait_for_inputs: 0.0     # s of wall time a tick may wait for its inputs (lockstep sim)
     wait_max_age: 0.01       # s; inputs this old are waited for (the sample period)
+    wait_gait_max_age: 0.02  # s; planner output this old is waited for (its period)
     max_backoff: 4
     swing_correction: true   # carry attitude/height corrections into the swing targets

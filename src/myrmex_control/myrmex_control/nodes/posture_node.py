@@ -11,10 +11,10 @@ A tick runs on a timer of period ``period`` on the node clock (sim time under
 ``use_sim_time``), or, with ``tick_source: imu``, on every ``imu/data`` sample (for a control
 rate equal to the IMU rate with the least latency). The clock is read once per tick. With
 ``wait_for_inputs`` > 0 a timer tick whose newest ``imu/data`` or ``joint_states`` is
-``wait_max_age`` old or older (a sample period behind the tick) waits up to that many wall
-seconds for the samples of its own time, then runs with what it has (meant for the
-simulator's lockstep mode, where sim time stands still until the tick's command); its stamp
-stays the tick time.
+``wait_max_age`` old or older (a sample period behind the tick), or whose planner output is
+``wait_gait_max_age`` old or older, waits up to that many wall seconds for the inputs of its
+own time, then runs with what it has (meant for the simulator's lockstep mode, where sim
+time stands still until the tick's command); its stamp stays the tick time.
 """
 
 from __future__ import annotations
@@ -161,8 +161,8 @@ class PostureControllerNode(Node):
             self._pending = None
         if wait > 0.0 and not self._inputs_current(now.nanoseconds):
             # Under lockstep the sim holds its time until this tick's command, so waiting a
-            # little (wall time) for imu/data or joint_states of this tick costs nothing and
-            # keeps the result independent of how fast the other processes run.
+            # little (wall time) for the sensor samples and planner output of this tick costs
+            # nothing and keeps the result independent of how fast the other processes run.
             self._pending = (now, time.monotonic() + wait)
             self._wait_timer.reset()
             return
