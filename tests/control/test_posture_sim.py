@@ -69,7 +69,7 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
     'period to reach a command, so the last swing command can be the curve up to 75 ms '
     'before touchdown, mm above the ground) or, aimed below the ground, lifts the body off '
     'the other tripod. In-process (experiments.closed_loop walk_flat --fusion --runs 24) 19 '
-    'of 24 runs stay inside; this test passed 7 of 8 runs since every tick waits for the '
+    'of 24 runs stay inside; this test passed 13 of 24 runs since every tick waits for the '
     'inputs of its own time (4 of 13 before, 1 of 8 with gait_planner touchdown_depth 1 '
     'mm as well). lead_time = 0.075 s mends flat ground but '
     'makes terrains B and C about 1 deg worse; src/myrmex_control/README.md, findings 3, 7 '
