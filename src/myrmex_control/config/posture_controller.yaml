@@ -5,7 +5,7 @@ posture_controller:
     tick_source: timer       # timer | imu
     k_pitch: 0.25
     k_roll: 0.5
-    k_height: 0.1
+    k_height: 0.25
     gain_reference_period: 0.075
     default_height: 0.1      # m, base_link above the stance feet
     max_body_rate: 0.6       # rad/s

@@ -191,7 +191,7 @@ class PostureConfig:
     k_pitch: float = 0.25
     k_roll: float = 0.5
     gain_reference_period: float = 0.075
-    k_height: float = 0.1
+    k_height: float = 0.25
     default_height: float = 0.1
     max_body_rate: float = 0.6
     max_body_speed: float = 0.15

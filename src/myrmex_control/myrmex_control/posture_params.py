@@ -30,7 +30,7 @@ TABLE = ParamTable([
               'gain_reference_period', (0.0, 1.5)),
     ParamSpec('k_roll', 0.5, 'roll gain: fraction of the roll error removed per '
               'gain_reference_period', (0.0, 1.5)),
-    ParamSpec('k_height', 0.1, 'height gain, same convention as the attitude gains', (0.0, 1.0)),
+    ParamSpec('k_height', 0.25, 'height gain, same convention as the attitude gains', (0.0, 1.0)),
     ParamSpec('gain_reference_period', 0.075, "period the gains refer to (s); the paper's T_s",
               (0.001, 1.0)),
     ParamSpec('default_height', 0.1, 'body height reference until body_pose arrives (m), '
