@@ -63,12 +63,12 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met in every run: in about one run in twenty, 1-5 of ~1000 samples '
+    'issue 5 target not met in every run: in about one run in ten, 1-5 of ~1000 samples '
     'have fewer than three loaded feet at a tripod switch. With stiff position servos a '
     'landing foot a millimetre off the ground either lets the body drop onto it (the servos '
     'take the 75 ms period to reach a command, so the last swing command can be the curve up '
     'to 75 ms before touchdown, mm above the ground) or, aimed below the ground, lifts the '
-    'body off the other tripod. This test passed 19 of 20 runs (13 of 24 with k_height 0.1, '
+    'body off the other tripod. This test passed 28 of 31 runs (13 of 24 with k_height 0.1, '
     '4 of 13 before every tick waited for the inputs of its own time, 1 of 8 with '
     'touchdown_depth 1 mm as well); in-process (experiments.closed_loop walk_flat --fusion '
     '--runs 24) 22 of 24 runs stay inside. src/myrmex_control/README.md, findings 3, 7, 9, 10 '
