@@ -87,3 +87,35 @@ def test_invalid_parameters_end_the_process_non_zero_with_a_reason(ros_domain, e
     output = result.stdout + result.stderr
     assert 'cannot start' in output and message in output, output
     assert 'Traceback' not in output
+
+
+def test_with_tick_source_joint_states_the_planner_ticks_every_period_of_sample_stamps(
+        launch_nodes, rclpy_context):
+    """tick_source joint_states: one tick on the first sample at least 1 / rate (20 ms) after
+    the last, stamped with that sample's stamp, even when the samples come in a burst."""
+    from dataclasses import replace
+
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    gait = replace(GAIT, parameters={'tick_source': 'joint_states'})
+    graph = launch_nodes([gait])
+    probe = rclpy_context.node('tick_probe')
+    stamps: list[float] = []
+    probe.create_subscription(
+        JointState, 'gait/swing_targets',
+        lambda m: stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    pub = probe.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+    assert rclpy_context.spin_until(lambda: pub.get_subscription_count() > 0, timeout=20.0)
+    t0 = 20.0
+    for burst in range(6):  # bursts of eight 10 ms samples, as after a lockstep stop
+        for k in range(8):
+            t = t0 + 0.01 * (8 * burst + k)
+            msg = JointState()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1.0) * 1e9)
+            pub.publish(msg)
+        rclpy_context.spin_for(0.1)
+    assert rclpy_context.spin_until(lambda: len(stamps) >= 24, timeout=10.0), graph.log
+    np.testing.assert_allclose(np.diff(stamps[:24]), 0.02, atol=1e-6)
+    graph.check()

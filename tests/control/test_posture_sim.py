@@ -57,18 +57,21 @@ def travelled(driver: ExperimentDriver) -> float:
 def sim_graph(scenario: str, period: float, gait: bool) -> list:
     nodes = build_graph('sim', scenario=scenario, overrides={
         'sim': {'lockstep': True, 'lockstep_period': period, 'real_time': True},
-        'posture_controller': {'period': period, 'wait_for_inputs': 0.5}})
+        'posture_controller': {'period': period, 'wait_for_inputs': 0.5},
+        'gait_planner': {'tick_source': 'joint_states'}})
     drop = {'description_publisher'} | (set() if gait else {'gait_planner'})
     return [n for n in nodes if n.name not in drop]
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met in every run: in about one run in ten, 1-5 of ~1000 samples '
-    'have fewer than three loaded feet at a tripod switch. With stiff position servos a '
-    'landing foot a millimetre off the ground either lets the body drop onto it (the servos '
+    'issue 5 target not met in every run: in 3 of 41 runs (none of the last 10), 1-5 of '
+    '~1000 samples have fewer than three loaded feet at a tripod switch. With stiff '
+    'position servos a landing foot a millimetre off the ground either lets the body drop '
+    'onto it (the servos '
     'take the 75 ms period to reach a command, so the last swing command can be the curve up '
     'to 75 ms before touchdown, mm above the ground) or, aimed below the ground, lifts the '
-    'body off the other tripod. This test passed 28 of 31 runs (13 of 24 with k_height 0.1, '
+    'body off the other tripod. This test passed 10 of 10 runs since gait_planner ticks on '
+    'the simulated joint_states (28 of 31 before, 13 of 24 with k_height 0.1 as well, '
     '4 of 13 before every tick waited for the inputs of its own time, 1 of 8 with '
     'touchdown_depth 1 mm as well); in-process (experiments.closed_loop walk_flat --fusion '
     '--runs 24) 22 of 24 runs stay inside. src/myrmex_control/README.md, findings 3, 7, 9, 10 '
@@ -113,9 +116,11 @@ def test_six_leg_platform_attitude_back_within_1_deg_2_s_after_each_stop(launch_
 def test_in_lockstep_every_tick_uses_the_inputs_of_its_own_time(launch_nodes, rclpy_context):
     """wait_for_inputs: the controller's sensor inputs are the samples at or just before the
     tick (imu/data and joint_states at 100 Hz, so less than 10 ms old), however slowly
-    imu_fusion runs, and the planner's its latest tick (50 Hz, less than 20 ms). The planner
-    is not in the lockstep: in about one run in three a single tick finds its output a few
-    ticks old (75 ms, cause not found), so that bound allows one tick in fifty."""
+    imu_fusion runs, and the planner's its latest tick (50 Hz on the sim's joint_states
+    samples, so less than 20 ms old). The planner is not in the lockstep: now and then a
+    tick still finds its output one planner tick late (30 ms; in one test run of three
+    before it ticked on the samples, 75 ms), cause not found, so that bound allows one
+    tick in fifty."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 

@@ -20,4 +20,5 @@ gait_planner:
     lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9
     rate: 50.0                       # Hz
+    tick_source: timer               # timer | joint_states (one tick per 1/rate of samples)
     diagnostics_period: 1.0          # s

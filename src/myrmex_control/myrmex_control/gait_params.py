@@ -8,6 +8,9 @@ from typing import Any
 from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, TOUCHDOWN_REFERENCES, GaitConfig
 from myrmex_kinematics.params import ParamSpec, ParamTable
 
+#: What starts a tick of the gait_planner node.
+TICK_SOURCES = ('timer', 'joint_states')
+
 __all__ = ['TABLE', 'config_from_params']
 
 
@@ -57,6 +60,10 @@ TABLE = ParamTable([
     ParamSpec('rate', 50.0, 'planner tick rate on the node clock (Hz); each target carries its '
               'velocity, so a faster controller can interpolate', (5.0, 1000.0),
               read_only=True),
+    ParamSpec('tick_source', 'timer', 'what starts a tick: timer (rate Hz on the node clock) '
+              'or joint_states (the first sample at least 1 / rate after the last tick, at its '
+              'stamp: for the simulator in lockstep, whose sim time can advance in bursts)',
+              choices=TICK_SOURCES, read_only=True),
     ParamSpec('diagnostics_period', 1.0, 'period of the /diagnostics status (s)', (0.05, 60.0),
               read_only=True),
 ])

@@ -1,10 +1,13 @@
 """``gait_planner``: rclpy adapter over :class:`myrmex_control.gait.GaitPlanner`.
 
 Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10) and ``joint_states``
-(sensor_msgs/JointState, sensor-data QoS). Every tick (``rate`` Hz on the node clock, sim
-time under ``use_sim_time``) publishes ``gait/swing_targets`` (sensor_msgs/JointState: the
-joints of the legs in swing only, position rad and velocity rad/s; empty when all six legs
-stand) and ``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``), both stamped
+(sensor_msgs/JointState, sensor-data QoS, history 100). Every tick (``rate`` Hz on the node
+clock, sim time under ``use_sim_time``; with ``tick_source: joint_states``, on the first
+``joint_states`` sample at least ``1 / rate`` after the last tick, at that sample's stamp,
+so that a simulator in lockstep whose sim time advances in bursts gets every tick)
+publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
+only, position rad and velocity rad/s; empty when all six legs stand) and
+``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``), both stamped
 with the tick time; ``/diagnostics`` every ``diagnostics_period``. What the posture
 controller does with them is in :mod:`myrmex_control.gait`.
 
@@ -23,6 +26,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
@@ -31,6 +35,9 @@ from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
 from myrmex_kinematics.nodes.spinning import run_node
 from myrmex_kinematics.params import ParameterConfigError
+
+#: History depth of the joint_states subscription (samples).
+JOINT_STATES_DEPTH = 100
 
 _JOINT_INDEX = {f'leg{i + 1}_{j}': (i, k) for i in range(6)
                 for k, j in enumerate(('thigh', 'femur', 'tibia'))}
@@ -56,9 +63,17 @@ class GaitPlannerNode(Node):
         self._pub_twist = self.create_publisher(TwistStamped, 'gait/body_twist', reliable)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, reliable)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 qos_profile_sensor_data)
-        self.create_timer(1.0 / float(self._params['rate']), self._on_tick)
+        # A deep queue: in lockstep the samples come in bursts, and each may start a tick.
+        js_qos = QoSProfile(depth=JOINT_STATES_DEPTH,
+                            reliability=qos_profile_sensor_data.reliability,
+                            durability=qos_profile_sensor_data.durability,
+                            history=qos_profile_sensor_data.history)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, js_qos)
+        self._period_ns = round(1e9 / float(self._params['rate']))
+        self._last_tick_ns: int | None = None
+        self._on_samples = self._params['tick_source'] == 'joint_states'
+        if not self._on_samples:
+            self.create_timer(1.0 / float(self._params['rate']), self._on_timer)
         self.create_timer(float(self._params['diagnostics_period']), self._on_diagnostics)
         self.get_logger().info(
             f'gait planner: {self._params["gait"]}, cycle {self._params["cycle_time"]} s, '
@@ -82,9 +97,18 @@ class GaitPlannerNode(Node):
             if index is not None:
                 self._q[index] = pos
         self._q_rx_ns = self.get_clock().now().nanoseconds
+        if self._on_samples:
+            stamp = Time.from_msg(msg.header.stamp, clock_type=self.get_clock().clock_type)
+            last = self._last_tick_ns
+            if last is None or stamp.nanoseconds < last or \
+                    stamp.nanoseconds - last >= self._period_ns:
+                self._tick(stamp)
 
-    def _on_tick(self) -> None:
-        now = self.get_clock().now()
+    def _on_timer(self) -> None:
+        self._tick(self.get_clock().now())
+
+    def _tick(self, now: Time) -> None:
+        self._last_tick_ns = now.nanoseconds
         t = now.nanoseconds * 1e-9
         q = None
         timeout_ns = float(self._params['joint_states_timeout']) * 1e9

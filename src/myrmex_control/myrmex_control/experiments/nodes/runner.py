@@ -45,6 +45,8 @@ def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Map
     merged.setdefault('sim', {}).update(sim)
     # In lockstep a tick may wait for its inputs (sim time stands still meanwhile).
     merged.setdefault('posture_controller', {}).setdefault('wait_for_inputs', 0.5)
+    # and the planner ticks on the sim's samples, which come in bursts after each stop.
+    merged.setdefault('gait_planner', {}).setdefault('tick_source', 'joint_states')
     nodes = build_graph('sim', namespace, scenario, overrides=merged)
     nodes = [n for n in nodes if n.name != 'description_publisher']
     if not gait:
