@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from myrmex_control.bringup.graph import build_graph
 from myrmex_control.experiments.analysis import analyse, margin_series
+from myrmex_control.experiments.cli import SIM_LOCKSTEP
 from myrmex_control.experiments.nodes.driver import ExperimentDriver
+from myrmex_control.experiments.nodes.runner import graph_for
 from myrmex_control.experiments.spec import Setpoint, still, walk
 import myrmex_kinematics as mk
 
@@ -55,12 +56,10 @@ def travelled(driver: ExperimentDriver) -> float:
 
 
 def sim_graph(scenario: str, period: float, gait: bool) -> list:
-    nodes = build_graph('sim', scenario=scenario, overrides={
-        'sim': {'lockstep': True, 'lockstep_period': period, 'real_time': True},
-        'posture_controller': {'period': period, 'wait_for_inputs': 0.5},
-        'gait_planner': {'tick_source': 'joint_states'}})
-    drop = {'description_publisher'} | (set() if gait else {'gait_planner'})
-    return [n for n in nodes if n.name not in drop]
+    """The experiments' graph (lockstep at ``period``, the controller waiting for its inputs,
+    the planner on the sim's samples), without a bag."""
+    return graph_for(scenario, {**SIM_LOCKSTEP, 'lockstep_period': period},
+                     {'posture_controller': {'period': period}}, gait, '', None)
 
 
 @pytest.mark.xfail(strict=False, reason=(
