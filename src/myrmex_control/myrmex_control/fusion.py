@@ -311,8 +311,9 @@ class MahonyFilter:
                 msg = 'accel: no usable sample to initialise the attitude from'
                 raise FusionInputError(msg)
             assert a is not None
-            if abs(_norm(a) - cfg.gravity) > cfg.accel_gate_low * cfg.gravity:
-                msg = (f'accel: |a| = {_norm(a):.2f} m/s^2 is not gravity (the body is '
+            norm_a0 = _norm(a)
+            if abs(norm_a0 - cfg.gravity) > cfg.accel_gate_low * cfg.gravity:
+                msg = (f'accel: |a| = {norm_a0:.2f} m/s^2 is not gravity (the body is '
                        'accelerating): no attitude yet')
                 raise FusionInputError(msg)
             self.q = orientation_from_accel_mag(a, m if mag_ok else None,  # type: ignore[arg-type]

@@ -52,9 +52,9 @@ TABLE = ParamTable([
               '(s); 0: never', (0.0, 10.0)),
     ParamSpec('body_pose_timeout', 0.0, 'body_pose older than this falls back to the default '
               'reference (s); 0: never', (0.0, 1000.0)),
-    ParamSpec('wait_for_inputs', 0.0, 'wall seconds a timer tick may wait for imu/data and '
-              'joint_states of its own time (see wait_max_age) before it runs with what it has '
-              '(for lockstep simulation); 0: never wait', (0.0, 5.0)),
+    ParamSpec('wait_for_inputs', 0.0, 'wall seconds a timer tick may wait for the inputs of '
+              'its own time (see wait_max_age and wait_gait_max_age) before it runs with what it '
+              'has (for lockstep simulation); 0: never wait', (0.0, 5.0)),
     ParamSpec('wait_max_age', 0.01, 'with wait_for_inputs > 0, a timer tick waits while its '
               'newest imu/data or joint_states is this old or older: their sample period (s)',
               (0.001, 1.0)),
