@@ -11,6 +11,7 @@ import pytest
 
 from myrmex_kinematics import (
     C_BASE_PAPER,
+    ShapeError,
     base_from_paper,
     omega_from_paper_euler_rates,
     paper_angles_from_rotation,
@@ -20,6 +21,7 @@ from myrmex_kinematics import (
     rotation_from_rpy,
     rpy_from_rotation,
     skew,
+    twist_flow,
 )
 from myrmex_kinematics.frames import paper_euler_rate_matrix, paper_rotation, rot_x, rot_y, rot_z
 
@@ -120,3 +122,40 @@ def test_euler_rate_singularity_is_reported() -> None:
 def test_skew() -> None:
     a, b = np.array([1.0, 2.0, 3.0]), np.array([-0.5, 0.1, 2.0])
     assert np.allclose(skew(a) @ b, np.cross(a, b))
+
+
+def _expm_series(A: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a 30-term Taylor series."""
+    k = max(0, int(math.ceil(math.log2(max(np.abs(A).sum(axis=1).max(), 1e-300)))) + 1)
+    B = A / 2.0 ** k
+    out, term = np.eye(A.shape[0]), np.eye(A.shape[0])
+    for n in range(1, 30):
+        term = term @ B / n
+        out = out + term
+    for _ in range(k):
+        out = out @ out
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3),
+       st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+       st.floats(-0.5, 0.5), st.sampled_from([1.0, 1e-6, 1e-11]))
+def test_twist_flow_is_the_se3_exponential(v: list[float], w: list[float], t: float,
+                                           scale: float) -> None:
+    """Against expm of the 4x4 twist matrix [[skew(w), v], [0, 0]] t, small angles too."""
+    v_, w_ = np.array(v), np.array(w) * scale
+    R, c = twist_flow(v_, w_, t)
+    xi = np.zeros((4, 4))
+    xi[:3, :3] = skew(w_)
+    xi[:3, 3] = v_
+    T = _expm_series(xi * t)
+    np.testing.assert_allclose(R, T[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(c, T[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+
+
+def test_twist_flow_takes_one_twist() -> None:
+    msg = r'twist_flow takes one twist, got v \(2, 3\) and w \(3,\)'
+    with pytest.raises(ShapeError, match=msg):
+        twist_flow(np.zeros((2, 3)), np.zeros(3), 0.1)

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 import myrmex_kinematics as mk
 
-__all__ = ['fk', 'ik', 'skew', 'stance_joint_rates', 'stance_step']
+__all__ = ['fk', 'ik', 'skew', 'stance_joint_rates', 'stance_step', 'twist_flow']
 
 FloatArray = NDArray[np.float64]
 
@@ -48,3 +48,8 @@ def stance_step(model: Any, q: FloatArray, stance: NDArray[np.bool_], v_base: Fl
     """Joint angles (6, 3) rad after moving the body at (v_base, w_base) for dt s (RK4)."""
     return mk.stance_step(model, q, stance, v_base, w_base, dt,
                           'paper' if form == 'paper' else 'exact')
+
+
+def twist_flow(v: FloatArray, w: FloatArray, t: float) -> tuple[FloatArray, FloatArray]:
+    """``(R, c)``: a point at ``p`` is at ``R p + c`` after ``t`` s of ``pdot = v + w x p``."""
+    return mk.twist_flow(v, w, t)

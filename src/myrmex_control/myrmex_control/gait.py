@@ -388,18 +388,10 @@ def _planar_flow(p_xy: FloatArray, v: FloatArray, wz: float, time: float) -> Flo
     frame at time zero: with ``time = -T`` it gives where a ground-fixed point seen at
     ``p_xy`` is seen after the body moved for ``T``.
     """
-    theta = wz * time
-    c, s = math.cos(theta), math.sin(theta)
-    if abs(theta) > 1e-9:
-        # translation of exp(xi t): V(theta) v t with V the SE(2) left Jacobian
-        a = math.sin(theta) / theta
-        b = (1.0 - math.cos(theta)) / theta
-    else:
-        a, b = 1.0 - theta * theta / 6.0, 0.5 * theta
-    tx = (a * v[0] - b * v[1]) * time
-    ty = (b * v[0] + a * v[1]) * time
-    R = np.array([[c, -s], [s, c]])
-    return np.asarray(p_xy @ R.T + np.array([tx, ty]))
+    from myrmex_kinematics import twist_flow
+
+    R, c = twist_flow((v[0], v[1], 0.0), (0.0, 0.0, wz), time)
+    return np.asarray(p_xy @ R[:2, :2].T + c[:2])
 
 
 def ground_plane(points: ArrayLike) -> tuple[float, float, float] | None:

@@ -321,16 +321,7 @@ def _ground_motion(v: FloatArray, w: FloatArray, dt: float) -> tuple[FloatArray,
     """``(Rt, c)``: a point fixed on the ground at ``p`` (base_link, m) is at ``Rt p + c``
     after the body moves with the constant twist ``v`` (m/s), ``w`` (rad/s) for ``dt`` s,
     the exact solution of ``pdot = -v - w x p``."""
-    Rt = _rotvec(w * dt).T
-    th = float(np.linalg.norm(w)) * dt
-    W = _kin.skew(w)
-    if th < 1e-9:
-        J = dt * np.eye(3) - 0.5 * dt * dt * W
-    else:
-        n2 = float(w @ w)
-        J = (dt * np.eye(3) - (1.0 - math.cos(th)) / n2 * W
-             + (dt - math.sin(th) / math.sqrt(n2)) / n2 * (W @ W))
-    return Rt, -J @ v
+    return _kin.twist_flow(-v, -w, dt)
 
 
 def euler_rates_to_body(roll: float, pitch: float, droll: float, dpitch: float,

@@ -42,6 +42,7 @@ from .frames import (
     rotation_from_rpy,
     rpy_from_rotation,
     skew,
+    twist_flow,
 )
 from .leg import (
     BRANCHES,
@@ -122,5 +123,6 @@ __all__ = [
     'stance_joint_rates_reference',
     'stance_step',
     'support_polygon',
+    'twist_flow',
     'warm_up',
 ]

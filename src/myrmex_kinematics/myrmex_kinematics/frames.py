@@ -63,6 +63,7 @@ __all__ = [
     'rotation_from_rpy',
     'rpy_from_rotation',
     'skew',
+    'twist_flow',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -121,6 +122,35 @@ def skew(v: ArrayLike) -> FloatArray:
     out[..., 2, 0] = -a[..., 1]
     out[..., 2, 1] = a[..., 0]
     return out
+
+
+def twist_flow(v: ArrayLike, w: ArrayLike, t: float) -> tuple[FloatArray, FloatArray]:
+    """``(R, c)``: the point at ``p`` moves to ``R @ p + c`` in ``t`` s under ``pdot = v + w x p``.
+
+    The exact flow of the constant twist ``v`` (3,) m/s, ``w`` (3,) rad/s for ``t`` s (the
+    SE(3) exponential): ``R = exp(t skew(w))`` (3, 3) and ``c = J v`` (3,) with
+    ``J = int_0^t exp(s skew(w)) ds``. A point fixed on the ground, seen from a body that
+    moves with ``(v, w)``, moves under ``(-v, -w)``.
+    """
+    v_ = _vec3(v, 'v')
+    w_ = _vec3(w, 'w')
+    if v_.shape != (3,) or w_.shape != (3,):
+        raise ShapeError(f'twist_flow takes one twist, got v {v_.shape} and w {w_.shape}')
+    n2 = float(w_ @ w_)
+    th = math.sqrt(n2) * t
+    W = skew(w_)
+    WW = W @ W
+    if abs(th) < 1e-4:
+        t2, t3 = t * t, t * t * t
+        R = np.eye(3) + (t - t3 * n2 / 6.0) * W + (0.5 * t2 - t2 * t2 * n2 / 24.0) * WW
+        J = (t * np.eye(3) + (0.5 * t2 - t2 * t2 * n2 / 24.0) * W
+             + (t3 / 6.0 - t3 * t2 * n2 / 120.0) * WW)
+    else:
+        n = math.sqrt(n2)
+        one_minus_cos = 2.0 * math.sin(0.5 * th) ** 2
+        R = np.eye(3) + math.sin(th) / n * W + one_minus_cos / n2 * WW
+        J = t * np.eye(3) + one_minus_cos / n2 * W + (th - math.sin(th)) / (n2 * n) * WW
+    return R, J @ v_
 
 
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> FloatArray:
