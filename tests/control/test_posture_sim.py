@@ -62,20 +62,10 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
                      {'posture_controller': {'period': period}}, gait, '', None)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target not met in every run: in 3 of 41 runs (none of the last 10), 1-5 of '
-    '~1000 samples have fewer than three loaded feet at a tripod switch. With stiff '
-    'position servos a landing foot a millimetre off the ground either lets the body drop '
-    'onto it (the servos '
-    'take the 75 ms period to reach a command, so the last swing command can be the curve up '
-    'to 75 ms before touchdown, mm above the ground) or, aimed below the ground, lifts the '
-    'body off the other tripod. This test passed 10 of 10 runs since gait_planner ticks on '
-    'the simulated joint_states (28 of 31 before, 13 of 24 with k_height 0.1 as well, '
-    '4 of 13 before every tick waited for the inputs of its own time, 1 of 8 with '
-    'touchdown_depth 1 mm as well); in-process (experiments.closed_loop walk_flat --fusion '
-    '--runs 24) 22 of 24 runs stay inside. src/myrmex_control/README.md, findings 3, 7, 9, 10 '
-    'and 11. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
+    """Issue 5: 0.5 m at 0.06 m/s with the CoG projection inside the loaded feet in every
+    10 ms sample. It fails on a landing tripod a millimetre off the ground at a switch
+    (src/myrmex_control/README.md, findings 3, 7, 9, 10 and 11)."""
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
     settle = 1.0
