@@ -1,16 +1,16 @@
 """Foot-contact dropouts and CPU per physics step of the simulator core (no ROS).
 
-Scenarios: standing still, and a tripod swing: legs 1, 3, 5 hold the nominal stance while
-legs 2, 4, 6 swing 25 mm back to front and front to back in turn (0.675 s per swing, a smooth
-30 mm lift), with set-points every 75 ms and every 12.5 ms, sent with their speeds (as the
-posture controller does: each servo moves at the speed that reaches the set-point at the next
-tick) or without (each servo moves at full speed and stops: a jerk at every tick). A dropout is
-a 100 Hz contact sample in which a stance foot reports at most 1 N; "airborne" counts those
-with all three swing feet more than 1 mm above the ground (the others are the swing feet
-touching down and taking the load). CPU per step is ``time.process_time`` over the scenario's
-steps (stepping, commands and sampling), the best of the repeats; a last line gives it for
-4000 steps of standing with only the 100 Hz contact samples. Prints the numbers; asserts
-nothing.
+Scenarios: standing still, and a tripod swing: legs 1, 3, 5 hold the nominal stance while legs
+2, 4, 6 swing 25 mm back to front and front to back in turn along the gait planner's swing
+curve (``myrmex_control.trajectory.SwingCurve``, 0.675 s per swing, 30 mm lift), with set-
+points every 75 ms and every 12.5 ms, sent with their speeds (as the posture controller does:
+each servo moves at the speed that reaches the set-point at the next tick) or without (each
+servo moves at full speed and stops: a jerk at every tick). A dropout is a 100 Hz contact
+sample in which a stance foot reports at most 1 N; "airborne" counts those with all three swing
+feet more than 1 mm above the ground (the others are the swing feet touching down and taking
+the load). CPU per step is ``time.process_time`` over the scenario's steps (stepping, commands
+and sampling), the best of the repeats; a last line gives it for 4000 steps of standing with
+only the 100 Hz contact samples. Prints the numbers; asserts nothing.
 
     scripts/rosenv python bench/bench_contacts.py [repeats]
 """
@@ -23,6 +23,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from myrmex_control.trajectory import SwingCurve
 import myrmex_kinematics as mk
 from myrmex_sim.robot import JOINT_NAMES, RobotInfo, load_robot_info
 from myrmex_sim.sim import SimConfig, Simulator
@@ -40,11 +41,14 @@ STAND_SAMPLES = 400
 
 def swing_targets(p_stand: NDArray[np.float64], t: float) -> NDArray[np.float64]:
     """Foot targets in base_link at ``t`` s into the swing scenario, m, ``(6, 3)``."""
-    phase = np.pi * t / SWING_TIME
+    swing, tau = divmod(t / SWING_TIME, 1.0)
+    back = np.array([-STRIDE / 2, 0.0, 0.0])
+    if int(swing) % 2:
+        back = -back
     p = p_stand.copy()
-    legs = list(SWING_LEGS)
-    p[legs, 0] -= STRIDE / 2 * np.cos(phase)
-    p[legs, 2] += LIFT * np.sin(phase) ** 2
+    for leg in SWING_LEGS:
+        curve = SwingCurve(pep=p_stand[leg] + back, aep=p_stand[leg] - back, height=LIFT)
+        p[leg] = curve.evaluate(tau)[0]
     return p
 
 
