@@ -38,6 +38,11 @@ def test_p95_and_settle_time() -> None:
     assert settle_time(t, err, 1.0, 1.0) == pytest.approx(3.0)
     assert settle_time(t, np.zeros_like(t), 1.0, 1.0) == 0.0
     assert math.isnan(settle_time(t, np.full_like(t, 2.0), 1.0, 1.0))
+    # Within a window: a second excursion after it does not count, one inside it does.
+    err2 = np.where((t < 4.0) | ((t >= 7.0) & (t < 8.0)), 5.0, 0.5)
+    assert settle_time(t, err2, 1.0, 1.0, until=6.0) == pytest.approx(3.0)
+    assert math.isnan(settle_time(t, err2, 1.0, 1.0, until=7.5))
+    assert settle_time(t, err2, 4.5, 1.0, until=6.5) == 0.0
 
 
 def test_support_series_signs_and_missing_tripod() -> None:
@@ -88,6 +93,33 @@ def test_walk_metrics_and_reduction_from_a_synthetic_recording() -> None:
     assert out['control']['roll_p95_deg'] == pytest.approx(0.2, rel=0.05)
     assert out['pitch_reduction'] == pytest.approx(10.0, rel=0.05)
     assert out['control']['distance_m'] == pytest.approx(0.06 * 3.99, rel=1e-6)
+
+
+def test_platform_metrics_settle_time_of_a_first_order_decay() -> None:
+    """Pitch decays from 4 deg with tau = 0.3 s after each of two stops (at 1 s and 4 s, the
+    next motion 2 s later): it is within 1 deg after tau ln 4 = 0.416 s; a third rest whose
+    error stays at 2 deg does not settle."""
+    rec = Recording()
+    tau, e0 = 0.3, 4.0
+    for k in range(901):
+        t = k * 0.01
+        if t < 1.0:
+            e = e0
+        elif t < 4.0:
+            e = e0 * math.exp(-(t - 1.0) / tau) if t < 3.0 else e0
+        elif t < 6.0:
+            e = e0 * math.exp(-(t - 4.0) / tau)
+        else:
+            e = 2.0
+        q = roll_pitch_to_quat(0.0, math.radians(e))
+        rec.add('gt', t, [0.0, 0.0, 0.1, *q])
+    m = analyse('platform', {'six': rec}, {'six': 0.0}, {'stop': 6.0, 'stops': [1.0, 4.0, 6.0]})
+    settle = m['six']['settle_1deg_after_each_stop_s']
+    assert settle[:2] == pytest.approx([tau * math.log(e0), tau * math.log(e0)], abs=0.011)
+    assert math.isnan(settle[2])
+    assert math.isnan(m['six']['worst_settle_1deg_s'])
+    assert m['six']['error_2s_after_each_stop_deg'][:2] == pytest.approx(
+        [e0 * math.exp(-1.99 / tau)] * 2, abs=1e-3)
 
 
 def test_every_experiment_is_listed(capsys: pytest.CaptureFixture[str]) -> None:

@@ -178,26 +178,33 @@ def _trajectory_metrics(rec: Recording, t0: float) -> dict[str, float]:
 
 def _disturbance_metrics(rec: Recording, t0: float, stop: float,
                          stops: Sequence[float]) -> dict[str, Any]:
-    """Errors against level references (0 deg): peak, and 2 s after the rig comes to rest.
+    """Errors against level references (0 deg): peak, 2 s after the rig comes to rest, and
+    the settling time into 1 deg after each rest.
 
     ``stops`` are the times (s) at which the rig stops moving; the error 2 s later is read
-    just before 2 s (the rig may start its next motion at exactly 2 s).
+    just before 2 s (the rig may start its next motion at exactly 2 s), and the settling
+    time is that from the stop after which the error stays within 1 deg up to then (NaN:
+    not within 1 deg at 1.99 s).
     """
     t, roll, pitch = attitude_series(rec, t0)
     err = np.degrees(np.maximum(np.abs(roll), np.abs(pitch)))
     sel = t >= 0.0
     after = (t >= stop + 2.0)
-    at_2s = [float(np.interp(s_i + 1.99, t, err)) for s_i in stops if s_i + 1.99 <= t[-1]]
+    rests = [s_i for s_i in stops if s_i + 1.99 <= t[-1]]
+    at_2s = [float(np.interp(s_i + 1.99, t, err)) for s_i in rests]
+    settle = [settle_time(t, err, s_i, 1.0, s_i + 1.99) for s_i in rests]
     return {
         'error_2s_after_each_stop_deg': [round(e, 3) for e in at_2s],
         'worst_error_2s_after_stop_deg': max(at_2s) if at_2s else math.nan,
+        'settle_1deg_after_each_stop_s': [round(x, 3) for x in settle],
+        'worst_settle_1deg_s': (math.nan if not settle or any(map(math.isnan, settle))
+                                else max(settle)),
         'peak_error_deg': float(np.max(err[sel])) if np.any(sel) else math.nan,
         'peak_roll_deg': float(np.degrees(np.max(np.abs(roll[sel])))) if np.any(sel)
         else math.nan,
         'peak_pitch_deg': float(np.degrees(np.max(np.abs(pitch[sel])))) if np.any(sel)
         else math.nan,
         'error_2s_after_stop_deg': float(np.max(err[after])) if np.any(after) else math.nan,
-        'settle_1deg_s': settle_time(t, err, stop, 1.0),
     }
 
 

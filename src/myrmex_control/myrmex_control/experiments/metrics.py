@@ -48,14 +48,16 @@ def value_at(t: FloatArray, values: FloatArray, at: float) -> float:
     return float(np.asarray(values)[idx])
 
 
-def settle_time(t: FloatArray, error: FloatArray, after: float, band: float) -> float:
-    """Time (s) after ``after`` from which |error| stays within ``band`` to the end.
+def settle_time(t: FloatArray, error: FloatArray, after: float, band: float,
+                until: float | None = None) -> float:
+    """Time (s) after ``after`` from which |error| stays within ``band`` up to ``until``.
 
-    Returns 0 if it never leaves the band after ``after``, NaN if it is outside at the end.
+    ``until`` defaults to the end of the series. Returns 0 if the error never leaves the band
+    in ``[after, until]``, NaN if it is outside the band at ``until``.
     """
     t = np.asarray(t, dtype=float)
     e = np.abs(np.asarray(error, dtype=float))
-    sel = t >= after
+    sel = (t >= after) if until is None else (t >= after) & (t <= until)
     if not np.any(sel):
         return math.nan
     ts, es = t[sel], e[sel]
