@@ -178,3 +178,32 @@ def test_resilient_spin_with_a_fake_executor_drops_unconvertible_messages_only()
     with pytest.raises(RuntimeError, match='a real bug in a callback'):
         spin(node, executor)
     assert executor.removed
+
+
+def test_spin_returns_when_a_callback_publishes_as_the_context_shuts_down():
+    """The race of Ctrl-C or SIGTERM (src/myrmex_kinematics/.../spinning.py): real rclpy, a
+    timer callback whose context is shut down before it publishes."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64
+
+    from myrmex_kinematics.nodes.spinning import spin
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('shutdown_race', context=context)
+    pub = node.create_publisher(Float64, 'shutdown_race', 1)
+    published = []
+
+    def on_timer() -> None:
+        rclpy.shutdown(context=context)
+        pub.publish(Float64(data=1.0))
+        published.append(True)
+
+    node.create_timer(0.01, on_timer)
+    try:
+        assert spin(node, SingleThreadedExecutor(context=context)) == 0
+        assert published == []
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -5,7 +5,10 @@ call argument '0' to Python object`` from ``Subscription.take_message`` (the mes
 from DDS could not be turned into a Python object; compare ros2/rclpy#848 and
 ros/joint_state_publisher#117). ``rclpy.spin`` lets it end the process, and the launcher then
 stops the whole graph. :func:`spin` drops that one message, logs it (throttled, with a count)
-and goes on; every other exception still ends the spin.
+and goes on. A callback that publishes while Ctrl-C or SIGTERM shuts the context down (rclpy's
+signal handler does it between two Python statements) gets ``RuntimeError: Failed to publish:
+publisher's context is invalid``; :func:`spin` takes that as the shutdown it is and returns.
+Every other exception still ends the spin.
 
 Every Myrmex node's ``main`` is :func:`run_node`: init, build the node, spin it with
 :func:`spin`, shut down, and turn a configuration error at start into a fatal log line and exit
@@ -31,7 +34,8 @@ def spin(node: Any, executor: Any) -> int:
         executor: an rclpy executor on the node's context, e.g. ``SingleThreadedExecutor()``.
 
     Raises:
-        Whatever the callbacks or the executor raise, except the take failure above.
+        Whatever the callbacks or the executor raise, except the take failure above and
+        errors raised while the context shuts down.
     """
     executor.add_node(node)
     dropped = 0
@@ -40,6 +44,8 @@ def spin(node: Any, executor: Any) -> int:
             try:
                 executor.spin_once(timeout_sec=0.5)
             except RuntimeError as exc:
+                if not node.context.ok():
+                    break  # shut down while a callback ran: its error is the shutdown's
                 if TAKE_FAILURE not in str(exc):
                     raise
                 dropped += 1
