@@ -107,15 +107,33 @@ def test_with_tick_source_joint_states_the_planner_ticks_every_period_of_sample_
         lambda m: stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     pub = probe.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+
+    def sample(t: float) -> JointState:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1.0) * 1e9)
+        return msg
+
+    # Discovery matches the two ends of each topic at different moments, and best-effort
+    # samples sent before the planner has matched are lost: feed samples until an output
+    # has come back through both topics.
     assert rclpy_context.spin_until(lambda: pub.get_subscription_count() > 0, timeout=20.0)
+    k = 0
+    while not stamps and k < 2000:
+        pub.publish(sample(10.0 + 0.01 * k))
+        rclpy_context.spin_for(0.01)
+        k += 1
+    assert stamps, graph.log
     t0 = 20.0
     for burst in range(6):  # bursts of eight 10 ms samples, as after a lockstep stop
         for k in range(8):
-            t = t0 + 0.01 * (8 * burst + k)
-            msg = JointState()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1.0) * 1e9)
-            pub.publish(msg)
+            pub.publish(sample(t0 + 0.01 * (8 * burst + k)))
         rclpy_context.spin_for(0.1)
-    assert rclpy_context.spin_until(lambda: len(stamps) >= 24, timeout=10.0), graph.log
-    np.testing.assert_allclose(np.diff(stamps[:24]), 0.02, atol=1e-6)
+
+    def measured() -> list[float]:
+        return [s for s in stamps if s >= t0 - 1e-6]
+
+    assert rclpy_context.spin_until(lambda: len(measured()) >= 24, timeout=10.0), graph.log
+    ticks = measured()[:24]
+    assert ticks[0] == pytest.approx(t0, abs=1e-6)
+    np.testing.assert_allclose(np.diff(ticks), 0.02, atol=1e-6)
     graph.check()
