@@ -18,6 +18,7 @@ from myrmex_kinematics import (
     paper_euler_rates,
     paper_from_base,
     rotation_from_paper_angles,
+    rotation_from_rotvec,
     rotation_from_rpy,
     rpy_from_rotation,
     skew,
@@ -153,6 +154,7 @@ def test_twist_flow_is_the_se3_exponential(v: list[float], w: list[float], t: fl
     np.testing.assert_allclose(R, T[:3, :3], atol=1e-12)
     np.testing.assert_allclose(c, T[:3, 3], atol=1e-12)
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(rotation_from_rotvec(w_ * t), T[:3, :3], atol=1e-12)
 
 
 def test_twist_flow_takes_one_twist() -> None:

@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 import myrmex_kinematics as mk
 
-__all__ = ['fk', 'ik', 'skew', 'stance_joint_rates', 'stance_step', 'twist_flow']
+__all__ = ['fk', 'ik', 'rotation_from_rotvec', 'skew', 'stance_joint_rates', 'stance_step',
+           'twist_flow']
 
 FloatArray = NDArray[np.float64]
 
@@ -25,6 +26,11 @@ def fk(model: Any, q: FloatArray) -> FloatArray:
 def ik(model: Any, p_base_foot: FloatArray) -> Any:
     """Leg IK of foot positions (6, 3) m; an ``IKResult`` (``q``, ``success``, ``reason``)."""
     return mk.ik(model, p_base_foot)
+
+
+def rotation_from_rotvec(w: FloatArray) -> FloatArray:
+    """Rotation matrix (3, 3) of the rotation vector ``w`` (3,) rad."""
+    return mk.rotation_from_rotvec(w)
 
 
 def skew(v: FloatArray) -> FloatArray:

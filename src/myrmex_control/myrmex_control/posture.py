@@ -307,16 +307,6 @@ def _rot_level(roll: float, pitch: float) -> FloatArray:
     return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
-def _rotvec(w: FloatArray) -> FloatArray:
-    """Rotation matrix of the rotation vector ``w`` (3,) rad (Rodrigues)."""
-    th = float(np.linalg.norm(w))
-    if th < 1e-12:
-        return np.eye(3)
-    K = _kin.skew(w / th)
-    R: FloatArray = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
-    return R
-
-
 def _ground_motion(v: FloatArray, w: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
     """``(Rt, c)``: a point fixed on the ground at ``p`` (base_link, m) is at ``Rt p + c``
     after the body moves with the constant twist ``v`` (m/s), ``w`` (rad/s) for ``dt`` s,
@@ -429,7 +419,7 @@ class PostureCore:
         form = self.config.wbk_form
         if form == 'position':
             p = self.feet(q)
-            R = _rotvec(w * dt)
+            R = _kin.rotation_from_rotvec(w * dt)
             p_new = (p - v * dt) @ R  # row-wise R^T (p - v dt)
             res = _kin.ik(self.model, p_new)
             q_new = np.asarray(res.q, dtype=float).reshape(6, 3)

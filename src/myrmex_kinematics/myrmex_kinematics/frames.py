@@ -60,6 +60,7 @@ __all__ = [
     'rot_y',
     'rot_z',
     'rotation_from_paper_angles',
+    'rotation_from_rotvec',
     'rotation_from_rpy',
     'rpy_from_rotation',
     'skew',
@@ -124,6 +125,18 @@ def skew(v: ArrayLike) -> FloatArray:
     return out
 
 
+def rotation_from_rotvec(w: ArrayLike) -> FloatArray:
+    """Rotation matrix (3, 3) of the rotation vector ``w`` (3,) rad: ``exp(skew(w))``
+    (Rodrigues)."""
+    w_ = _vec3(w, 'w')
+    th = float(np.linalg.norm(w_))
+    if th < 1e-12:
+        return np.eye(3)
+    K = skew(w_ / th)
+    R: FloatArray = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
+    return R
+
+
 def twist_flow(v: ArrayLike, w: ArrayLike, t: float) -> tuple[FloatArray, FloatArray]:
     """``(R, c)``: the point at ``p`` moves to ``R @ p + c`` in ``t`` s under ``pdot = v + w x p``.
 
@@ -148,7 +161,7 @@ def twist_flow(v: ArrayLike, w: ArrayLike, t: float) -> tuple[FloatArray, FloatA
     else:
         n = math.sqrt(n2)
         one_minus_cos = 2.0 * math.sin(0.5 * th) ** 2
-        R = np.eye(3) + math.sin(th) / n * W + one_minus_cos / n2 * WW
+        R = rotation_from_rotvec(w_ * t)
         J = t * np.eye(3) + one_minus_cos / n2 * W + (th - math.sin(th)) / (n2 * n) * WW
     return R, J @ v_
 
