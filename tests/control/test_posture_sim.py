@@ -81,9 +81,11 @@ def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rcl
     tm, margins = margin_series(driver.rec, feet)
     walking = tm >= t_gt[0] + settle
     assert moved >= 0.5, f'walked {moved:.3f} m of 0.5 m in {driver.elapsed() - settle:.1f} s'
-    assert np.all(np.nan_to_num(margins[walking], nan=-1.0) > 0.0), (
-        f'CoG outside the support polygon in {np.mean(margins[walking] <= 0):.1%} of samples, '
-        f'minimum margin {np.nanmin(margins[walking]):.3f} m')
+    m = margins[walking]
+    assert np.all(np.nan_to_num(m, nan=-1.0) > 0.0), (
+        f'of {m.size} samples, {np.count_nonzero(np.isnan(m))} on fewer than three loaded feet '
+        f'and {np.count_nonzero(m <= 0)} with the CoG outside (minimum margin '
+        f'{np.nanmin(m) * 1e3:.2f} mm); first at t = {tm[walking][~(m > 0)][0]:.2f} s')
 
 
 def test_six_leg_platform_attitude_back_within_1_deg_2_s_after_each_stop(launch_nodes,
