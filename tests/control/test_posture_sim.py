@@ -65,12 +65,12 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
 @pytest.mark.xfail(strict=False, reason=(
     'issue 5 target met in 33 of 34 runs since gait_planner ticks on the simulated '
     'joint_states; the run that failed (a clean-clone make test) had one sample of ~1000 not '
-    'inside. At duty factor 0.5 one tripod lifts in the tick the other lands, and for one '
-    '10 ms sample at a switch the loaded feet (> 1 N) can be two of one tripod and one of '
-    'the other, a triangle with the CoG on its edge: in 2 of 32 experiments walk_flat runs '
-    'the minimum margin was 0.6 and 0.9 mm there (legs 1, 5, 6 loaded, leg 3 at 0.9 N), '
-    'against 79 mm otherwise. src/myrmex_control/README.md, findings 3, 7, 9, 10, 11 and '
-    '13. The bound stays as strict as the issue states it'))
+    'inside. At duty factor 0.5 one tripod lifts in the tick the other lands: in 1 of 40 '
+    'experiments walk_flat runs a landing foot was 20 ms late and the body stood on three '
+    'feet with the CoG 3.4 mm outside, and in 4 more the loaded feet of one 10 ms sample '
+    'were two of one tripod and one of the other, the CoG 0.4-0.9 mm inside the triangle '
+    '(against 78-80 mm otherwise). src/myrmex_control/README.md, findings 3, 7, 9, 10, 11 '
+    'and 13. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     """Issue 5: 0.5 m at 0.06 m/s with the CoG projection inside the loaded feet in every
     10 ms sample. It used to fail on a landing tripod a millimetre off the ground at a switch
