@@ -15,6 +15,7 @@ from myrmex_kinematics import (
     ShapeError,
     base_from_paper,
     fk,
+    foot_forces,
     foot_rotation,
     ik,
     ik_all_branches,
@@ -178,6 +179,45 @@ def test_singular_configurations(model: HexapodModel) -> None:
     det = np.linalg.det(jacobian(model, q))
     assert np.allclose(det[:3], 0.0, atol=1e-15)
     assert np.all(np.abs(det[3:]) > 1e-5)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=18, max_size=18),
+       st.lists(st.floats(-30.0, 30.0), min_size=18, max_size=18))
+def test_foot_forces_invert_the_virtual_work_of_a_foot_force(
+        model: HexapodModel, us: list[float], fs: list[float]) -> None:
+    """The torque holding a foot force F is -d(F . p_foot)/dq (finite differences of fk)."""
+    q = model.q_lower + np.reshape(us, (6, 3)) * (model.q_upper - model.q_lower)
+    F = np.reshape(fs, (6, 3))
+    h = 1e-6
+    tau = np.empty((6, 3))
+    for j in range(3):
+        dq = np.zeros(3)
+        dq[j] = h
+        work = np.sum(F * (fk(model, q + dq) - fk(model, q - dq)), axis=-1) / (2 * h)
+        tau[:, j] = -work
+    got = foot_forces(model, q, tau)
+    regular = np.abs(jacobian_determinant(model, q)) > 1e-4
+    assert np.allclose(got[regular], F[regular], atol=1e-4)
+    assert np.all(np.isfinite(got) | ~regular[:, None])
+
+
+def test_foot_forces_golden_and_unknown(model: HexapodModel) -> None:
+    """Femur level, tibia vertical: an upward force F_z on the foot needs F_z times the femur
+    length on the femur motor (foot-down positive) and nothing on the thigh or tibia."""
+    q = np.tile([0.0, 0.0, math.pi / 2], (6, 1))
+    tau = np.tile([0.0, 12.0 * model.femur_length, 0.0], (6, 1))
+    assert np.allclose(foot_forces(model, q, tau), np.tile([0.0, 0.0, 12.0], (6, 1)),
+                       atol=1e-9)
+    q_bad = q.copy()
+    q_bad[1, 2] = 0.0  # stretched: singular
+    tau_bad = tau.copy()
+    tau_bad[4, 0] = math.nan
+    got = foot_forces(model, q_bad, tau_bad)
+    assert np.isnan(got[[1, 4]]).all()
+    assert np.isfinite(got[[0, 2, 3, 5]]).all()
+    with pytest.raises(ShapeError, match=r'effort: expected shape \(6, 3\) like q'):
+        foot_forces(model, q, np.zeros((2, 6, 3)))
 
 
 @settings(max_examples=300, deadline=None)

@@ -16,7 +16,8 @@ Conventions
 Public API
     Model: :class:`HexapodModel`, :func:`load_model`, :class:`LegId`, :data:`JOINT_NAMES`.
     Legs: :func:`fk`, :func:`jacobian`, :func:`ik` (:class:`IKResult`), :func:`ik_all_branches`,
-    :func:`ik_nearest`, :func:`foot_rotation`, :func:`jacobian_determinant`;
+    :func:`ik_nearest`, :func:`foot_rotation`, :func:`jacobian_determinant`,
+    :func:`foot_forces` (statics);
     :func:`warm_up` loads the compiled kernels (call it in a node constructor).
     Attitude: :func:`rotation_from_rpy`, :func:`rpy_from_rotation`,
     :func:`rotation_from_paper_angles`, :func:`paper_angles_from_rotation`,
@@ -50,6 +51,7 @@ from .leg import (
     IKResult,
     fast_path_available,
     fk,
+    foot_forces,
     foot_rotation,
     ik,
     ik_all_branches,
@@ -102,6 +104,7 @@ __all__ = [
     'default_model_path',
     'fast_path_available',
     'fk',
+    'foot_forces',
     'foot_rotation',
     'ik',
     'ik_all_branches',

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import ShapeError
 from .reference import (
     IKResult,
     fk_reference,
@@ -66,6 +67,7 @@ __all__ = [
     'IKResult',
     'fast_path_available',
     'fk',
+    'foot_forces',
     'foot_rotation',
     'ik',
     'ik_all_branches',
@@ -155,6 +157,28 @@ def jacobian(model: HexapodModel, q: ArrayLike) -> FloatArray:
 def jacobian_determinant(model: HexapodModel, q: ArrayLike) -> FloatArray:
     """det of each leg Jacobian (..., 6), m^3/rad^3 (closed form; see module docstring)."""
     return jacobian_determinant_reference(model, q)
+
+
+def foot_forces(model: HexapodModel, q: ArrayLike, effort: ArrayLike) -> FloatArray:
+    """Ground reaction on each foot (..., 6, 3) N in base_link, from the joint torques.
+
+    Statics of each leg as a massless chain: the motors' torques ``effort`` (..., 6, 3) N m
+    balance the foot force ``F`` through ``effort = -J(q)^T F``, so ``F = -J^-T effort``
+    (:func:`jacobian`). The legs' own weight is not removed: a leg in the air reads a
+    small force (about -0.8 N vertically on the simulated robot). Legs whose Jacobian is
+    singular (``|det J| < 1e-9``) or whose inputs are not finite give NaN (unknown).
+    """
+    qa = legs_array(q, 'q')
+    tau = legs_array(effort, 'effort')
+    if tau.shape != qa.shape:
+        msg = f'effort: expected shape {qa.shape} like q, got {tau.shape}'
+        raise ShapeError(msg)
+    ok = np.all(np.isfinite(qa), axis=-1) & np.all(np.isfinite(tau), axis=-1)
+    J = jacobian(model, np.where(ok[..., None], qa, 0.0))
+    ok &= np.abs(np.linalg.det(J)) >= 1e-9
+    J_T = np.swapaxes(np.where(ok[..., None, None], J, np.eye(3)), -1, -2)
+    F = -np.linalg.solve(J_T, np.where(ok[..., None], tau, 0.0)[..., None])[..., 0]
+    return np.asarray(np.where(ok[..., None], F, np.nan))
 
 
 def foot_rotation(model: HexapodModel, q: ArrayLike) -> FloatArray:
