@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -22,7 +23,7 @@ from myrmex_control.gait import (
     leg_windows,
     swing_mask,
 )
-from myrmex_kinematics import fk, ik, load_model
+from myrmex_kinematics import fk, ik, jacobian, load_model
 
 MODEL = load_model()
 GRID = np.arange(7200) / 7200  # phases, includes every k/6 and k/2 boundary exactly
@@ -96,6 +97,7 @@ def test_non_finite_command_is_refused():
 # --- the planner on a kinematic plant ------------------------------------------------------
 
 GROUND_Z = float(MODEL.p_base_foot_stand[0, 2])  # flat ground under the level body, m
+WEIGHT = 35.0  # N, about the simulated robot's
 
 
 def instant(**settings) -> GaitPlanner:
@@ -107,10 +109,28 @@ class Plant:
     """Feet follow the swing targets down to the flat ground; stance feet stay on it.
 
     Also integrates the body pose in the world from the twist, and records every tick.
+    With ``lag`` (s) a swinging foot follows its target as a first-order lag, like a servo,
+    a landed foot stays where it was at the touchdown (the posture controller starts a
+    stance from the measured joints), and when no foot touches the ground the body sinks
+    until one does; ``slow`` (per leg, s) gives a leg another lag. ``bump`` (per leg, m)
+    raises the ground in front of that leg's neutral point (x more than 10 mm ahead), where
+    its first swing lands. With ``efforts`` the
+    planner also gets joint torques: the body's weight ``WEIGHT`` shared by the feet on the
+    ground, through ``tau = -J^T F``.
     """
 
-    def __init__(self, planner: GaitPlanner, slope: float = 0.0) -> None:
+    def __init__(self, planner: GaitPlanner, slope: float = 0.0, lag: float = 0.0,
+                 slow: dict[int, float] | None = None, bump: dict[int, float] | None = None,
+                 efforts: bool = False) -> None:
         self.planner = planner
+        self.lag = np.full(6, lag)
+        for leg, value in (slow or {}).items():
+            self.lag[leg] = value
+        self.bump = np.zeros(6)
+        for leg, height in (bump or {}).items():
+            self.bump[leg] = height
+        self.efforts = efforts
+        self.sink = 0.0  # how far the body has sunk: the ground's rise in base_link, m
         # The ground rises at ``slope`` (dz/dx) ahead; the body climbs with it at constant
         # height, so in base_link the ground is the fixed plane z = GROUND_Z + slope * x.
         self.slope = slope
@@ -119,8 +139,21 @@ class Plant:
         self.x = self.y = self.yaw = 0.0
         self.log: list[dict] = []
 
-    def ground(self, p):
-        return GROUND_Z + self.slope * p[..., 0]
+    def ground(self, p, leg=None):
+        z = GROUND_Z + self.sink + self.slope * p[..., 0]
+        ahead = p[..., 0] > MODEL.p_base_foot_stand[:, 0] + 0.01 if leg is None else \
+            p[..., 0] > MODEL.p_base_foot_stand[leg, 0] + 0.01
+        return z + np.where(ahead, self.bump if leg is None else self.bump[leg], 0.0)
+
+    def grounded(self, tol: float = 1e-6):
+        return self.feet[:, 2] <= self.ground(self.feet) + tol
+
+    def torques(self):
+        q = ik(MODEL, self.feet).q
+        on = self.grounded()
+        F = np.zeros((6, 3))
+        F[on, 2] = WEIGHT / max(int(on.sum()), 1)
+        return -np.einsum('lji,lj->li', jacobian(MODEL, q), F)
 
     def run(self, t0: float, duration: float, cmd=None, dt: float = 0.01,
             stamp_with_tick: bool = True):
@@ -131,24 +164,31 @@ class Plant:
             if cmd is not None:
                 c = VelocityCommand(t if stamp_with_tick else t0, *cmd)
             q = ik(MODEL, self.feet).q
-            swing, twist = self.planner.step(t, c, q)
+            swing, twist = self.planner.step(t, c, q, self.torques() if self.efforts else None)
             v, w = twist.linear, twist.angular
             below = np.full(6, np.nan)
             for i in range(6):
                 if swing.mask[i]:
                     qi = np.where(np.arange(6)[:, None] == i, swing.position, MODEL.q_stand)
-                    self.feet[i] = fk(MODEL, qi)[i]
-                    below[i] = self.ground(self.feet[i]) - self.feet[i, 2]
+                    target = fk(MODEL, qi)[i]
+                    lag = self.lag[i]
+                    self.feet[i] += (target - self.feet[i]) * (min(1.0, dt / lag) if lag else 1.0)
+                    below[i] = self.ground(self.feet[i], i) - self.feet[i, 2]
                     # the ground stops it
-                    self.feet[i, 2] = max(self.feet[i, 2], self.ground(self.feet[i]))
+                    self.feet[i, 2] = max(self.feet[i, 2], self.ground(self.feet[i], i))
                 else:
                     self.feet[i] = self.feet[i] - (v + np.cross(w, self.feet[i])) * dt
                     self.feet[i, 2] -= self.slope * v[0] * dt  # the body climbs
+            if self.lag.any():
+                self.sink += max(0.0, float(np.min(self.feet[:, 2] - self.ground(self.feet))))
             c_, s_ = math.cos(self.yaw), math.sin(self.yaw)
             self.x += (c_ * v[0] - s_ * v[1]) * dt
             self.y += (s_ * v[0] + c_ * v[1]) * dt
             self.yaw += w[2] * dt
             self.log.append({'t': t, 'mask': swing.mask.copy(), 'mode': self.planner.mode,
+                             'grounded': self.grounded(self.planner.config.touchdown_tolerance
+                                                       + 1e-6),
+                             'held': self.planner.status.liftoff_held, 'sink': self.sink,
                              'twist': np.r_[v[:2], w[2]], 'feet': self.feet.copy(),
                              'vel': swing.velocity.copy(), 'pos': swing.position.copy(),
                              'below': below,
@@ -186,8 +226,56 @@ def test_tripod_walk_keeps_three_stance_legs_and_walks_the_commanded_speed(beta)
 def test_with_a_touchdown_depth_the_ground_stops_every_foot_on_it():
     plant = Plant(instant(touchdown_depth=0.001))
     plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
-    feet = np.array([r['feet'] for r in plant.log])
-    np.testing.assert_allclose(feet[-1, :, 2], GROUND_Z, atol=1e-9)
+    stance = ~plant.log[-1]['mask']
+    assert stance.sum() == 3
+    np.testing.assert_allclose(plant.log[-1]['feet'][stance, 2], GROUND_Z, atol=1e-9)
+
+
+@pytest.mark.parametrize('efforts', [False, True])
+def test_a_lift_off_waits_for_lagging_feet_so_the_body_does_not_drop_onto_them(efforts):
+    """Servos lag (first order, 80 ms): at a tripod switch the landing feet are still
+    millimetres up. Without the wait the other tripod lifts anyway and the body drops onto
+    them, by millimetres at every switch; with it, by less than the touchdown tolerance,
+    whether the planner knows the feet from the encoders or by their loads (the efforts)."""
+    def walk(wait: float) -> tuple[Plant, float]:
+        plant = Plant(instant(liftoff_wait=wait), lag=0.08, efforts=efforts)
+        plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
+        masks = np.array([r['mask'] for r in plant.log])
+        switches = int(np.sum(np.any(masks[1:] & ~masks[:-1], axis=1)))
+        return plant, plant.sink / switches
+
+    _, drop = walk(0.0)
+    assert drop > 0.0015
+    plant, drop = walk(0.15)
+    held = np.array([r['held'] for r in plant.log])
+    assert drop <= plant.planner.config.touchdown_tolerance
+    assert np.array([r['grounded'].sum() for r in plant.log]).min() >= 3
+    assert 0.0 < held.max() <= 0.15
+    assert plant.planner.liftoff_waits >= 10 and plant.planner.liftoff_timeouts == 0
+    assert not any(r['messages'] for r in plant.log)
+
+
+@pytest.mark.parametrize('efforts', [False, True])
+def test_a_foot_stopped_above_its_touchdown_point_ends_the_wait(efforts):
+    """A foot that lands on a 3 mm bump stays above its touchdown point: from the encoders
+    alone the lift-off waits one tick, until the foot has stopped coming down; with the
+    efforts its load says it is down (twice in a row) and the others' loads end the wait."""
+    plant = Plant(instant(), bump={1: 0.003}, efforts=efforts)
+    plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
+    held = np.array([r['held'] for r in plant.log])
+    assert not any(r['messages'] for r in plant.log)
+    assert plant.planner.liftoff_timeouts == 0
+    assert 0.0 < held.max() <= 0.02 + 1e-9
+
+
+def test_a_foot_that_keeps_lagging_times_the_wait_out_and_says_so():
+    plant = Plant(instant(liftoff_wait=0.1), lag=0.01, slow={1: 0.3})
+    plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
+    messages = [m for r in plant.log for m in r['messages']]
+    assert plant.planner.liftoff_timeouts >= 1
+    assert re.fullmatch(r'lift-off of leg1, leg3, leg5 waited 0\.100 s for leg2 '
+                        r'\(\d+\.\d mm above, nan N\) to land; lifting anyway', messages[0])
+    assert max(r['held'] for r in plant.log) == pytest.approx(0.1)
 
 
 @pytest.mark.parametrize('reference', ['stance_plane', 'lift_off'])

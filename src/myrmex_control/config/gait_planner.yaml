@@ -17,6 +17,9 @@ gait_planner:
     settle_tolerance: 0.006          # m
     touchdown_depth: 0.0             # m, AEP below its reference height
     touchdown_reference: lift_off      # lift_off | stance_plane
+    liftoff_wait: 0.1                # s, longest wait of a lift-off for the landing feet
+    liftoff_load: 1.0                # N, a landing foot carrying this is down (efforts)
+    touchdown_tolerance: 0.0005      # m, without efforts: one this close above its AEP
     lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9
     rate: 50.0                       # Hz

@@ -19,7 +19,8 @@ ripple     3, 4, 2, 6, 1, 5 at k/6 (0, 1/6, ...)  2/3           2 (one per side)
 wave       3, 2, 1, 6, 5, 4 at k/6                5/6           1
 =========  =====================================  ============  =====================
 
-One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twist)``:
+One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effort) ->
+(swing, twist)``:
 
 1. The command (``vx, vy`` m/s, ``wz`` rad/s in ``base_link``) is dropped if older than
    ``cmd_timeout``; it is limited to ``max_speed`` / ``max_yaw_rate`` and so that no foot
@@ -42,6 +43,19 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q) -> (swing, twi
    The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
    that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
    leg stays in stance (more support is always safe) and the failure is reported.
+   A lift-off waits for the landing: when legs would lift in the tick in which the legs in
+   the air land (the tripod at duty factor 1/2), the phase is held while a landing foot is
+   not down yet. A foot is down when it carries ``liftoff_load`` (its vertical ground
+   reaction from the joint efforts, :func:`myrmex_kinematics.foot_forces`) or, where the
+   efforts are not known, when it is measured within ``touchdown_tolerance`` above its AEP
+   (FK of ``measured_q``), in this tick and the last (a foot that bounces as it lands is
+   waited for). A landing leg
+   whose foot is down lands at once; the others keep their targets, the AEP carried back
+   by the twist, as after any touchdown. The wait ends when every landing foot is down,
+   when those that have not touched yet came down less than :data:`STALL_DESCENT` in a tick
+   (stuck on something, or resting lightly), or after ``liftoff_wait`` (reported). Servos
+   that lag their commands then cannot leave the body on two feet of one tripod and one of
+   the other, nor let it drop onto feet that were still coming down.
 3. Stop: with no fresh non-zero command the twist ramps to zero and the gait continues
    only until every foot is back within ``settle_tolerance`` of its neutral point (a leg
    lifts only if its foot is not there yet), then all six legs stand: the swing set is
@@ -87,7 +101,8 @@ What it can assume about feet at the transitions:
   lift-off height in ``base_link`` (``touchdown_depth`` 0), so on flat ground the foot
   lands on the ground the other feet stand on; on uneven ground it lands where the terrain
   stops it or hangs above a hole, and the stance legs' whole-body motion absorbs the
-  difference;
+  difference; while a lift-off waits, the landing legs whose feet are not down yet stay in
+  the message, their AEP carried back by the twist, until they are down or the wait ends;
 * there is never a tick with fewer stance legs than the pattern allows (three for the
   tripod) and never two adjacent legs in swing.
 """
@@ -115,6 +130,7 @@ __all__ = [
     'GAITS',
     'MIN_DUTY_FACTOR',
     'PATTERNS',
+    'STALL_DESCENT',
     'BodyTwist',
     'GaitConfig',
     'GaitMode',
@@ -150,6 +166,10 @@ ADJACENT_PAIRS: tuple[tuple[int, int], ...] = (
 
 _JOINTS = ('thigh', 'femur', 'tibia')
 
+
+#: A landing foot that came down less than this in a tick of a lift-off's wait has stopped
+#: (stuck above the ground, or resting on it lightly): the wait ends, m.
+STALL_DESCENT = 0.0001
 
 _PHASE_TICKS = 720_000_000  # phase quantum (cycles / tick): windows partition exactly
 
@@ -219,6 +239,12 @@ class GaitConfig:
             :data:`TOUCHDOWN_REFERENCES`: ``lift_off`` (the PEP's height) or
             ``stance_plane`` (the plane of the measured feet on the ground at lift-off, at
             ``AEP_xy``).
+        liftoff_load: a landing foot whose vertical ground reaction (from the joint
+            efforts) reaches this is down, N.
+        touchdown_tolerance: without efforts, a landing foot measured this close above its
+            AEP (or lower) is down, m.
+        liftoff_wait: longest time a lift-off in the tick of a touchdown waits for the
+            landing feet, s; then the legs lift anyway and it is reported; 0: no waiting.
         lead_time: the swing targets of a tick are the plan this far ahead of the tick, s
             (past the touchdown: the landed foot carried back by the twist). Set to the
             posture controller's period, in which its servos move to each command, the feet
@@ -244,6 +270,9 @@ class GaitConfig:
     knots: int = 9
     touchdown_depth: float = 0.0
     touchdown_reference: str = 'lift_off'
+    touchdown_tolerance: float = 0.0005
+    liftoff_load: float = 1.0
+    liftoff_wait: float = 0.1
     lead_time: float = 0.0
     deadband_speed: float = 1e-3
     deadband_yaw: float = 1e-3
@@ -265,7 +294,8 @@ class GaitConfig:
             if not (math.isfinite(value) and value > 0.0):
                 errors.append(f'{name}: must be positive and finite, got {value!r}')
         for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
-                     'deadband_yaw', 'touchdown_depth', 'lead_time'):
+                     'deadband_yaw', 'touchdown_depth', 'lead_time', 'liftoff_load',
+                     'liftoff_wait', 'touchdown_tolerance'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')
@@ -362,6 +392,8 @@ class GaitStatus:
         landed: legs that touched down in this step.
         limited: the command was limited (speed, yaw rate or stride).
         stale_command: no fresh command.
+        liftoff_held: s, how long the pending lift-off has waited for the landing feet to
+            be loaded (0 when none waits).
         messages: human-readable problems of this step (shortened or skipped swings).
     """
 
@@ -372,6 +404,7 @@ class GaitStatus:
     landed: tuple[int, ...] = ()
     limited: bool = False
     stale_command: bool = True
+    liftoff_held: float = 0.0
     messages: tuple[str, ...] = ()
 
 
@@ -432,6 +465,13 @@ class GaitPlanner:
         self._window_used = np.zeros(6, dtype=bool)
         self._recentred = np.zeros(6, dtype=int)
         self._pattern_start: float | None = None
+        self._held = 0.0
+        self._z_wait = np.full(6, math.nan)  # feet heights at the last tick of a wait, m
+        self._down_prev = np.zeros(6, dtype=bool)  # swing feet down at the last tick
+        self._ever_down = np.zeros(6, dtype=bool)  # landing feet down at a tick of the wait
+        #: Lift-offs that waited for a landing, and those of them that gave up waiting.
+        self.liftoff_waits = 0
+        self.liftoff_timeouts = 0
         self._p_pred = self.neutral.copy()
         self._twist = np.zeros(3)  # vx, vy, wz actually published
         self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
@@ -497,8 +537,8 @@ class GaitPlanner:
             limited = True
         return cmd, limited
 
-    def step(self, t: float, cmd: VelocityCommand | None,
-             measured_q: ArrayLike | None) -> tuple[SwingTargets, BodyTwist]:
+    def step(self, t: float, cmd: VelocityCommand | None, measured_q: ArrayLike | None,
+             measured_effort: ArrayLike | None = None) -> tuple[SwingTargets, BodyTwist]:
         """Advance to time ``t`` and return this tick's swing targets and body twist.
 
         Args:
@@ -506,17 +546,23 @@ class GaitPlanner:
             cmd: the latest ``cmd_vel`` (with its receive time) or ``None``.
             measured_q: ``(6, 3)`` rad measured joint angles, or ``None`` if unknown;
                 legs with a non-finite entry count as unknown.
+            measured_effort: ``(6, 3)`` N m measured joint torques (same time as
+                ``measured_q``), or ``None``; non-finite entries count as unknown.
 
         Raises:
-            GaitError: ``measured_q`` has the wrong shape.
+            GaitError: ``measured_q`` or ``measured_effort`` has the wrong shape.
         """
         cfg_new = self.config
         q_meas = None
+        tau_meas = None
+        for name, value in (('measured_q', measured_q), ('measured_effort', measured_effort)):
+            if value is not None and np.shape(value) != (6, 3):
+                msg = f'{name}: expected shape (6, 3), got {np.shape(value)}'
+                raise GaitError(msg)
         if measured_q is not None:
             q_meas = np.asarray(measured_q, dtype=float)
-            if q_meas.shape != (6, 3):
-                msg = f'measured_q: expected shape (6, 3), got {q_meas.shape}'
-                raise GaitError(msg)
+            if measured_effort is not None:
+                tau_meas = np.asarray(measured_effort, dtype=float)
         if self._t_prev is None or t < self._t_prev:
             if self._t_prev is not None:
                 self._reset()
@@ -591,21 +637,32 @@ class GaitPlanner:
         landed: list[int] = []
         position = np.zeros((6, 3))
         velocity = np.zeros((6, 3))
+        held = self._held
         if self.mode is not GaitMode.STANDING:
-            self.phase = (self.phase + dt / cfg.cycle_time) % 1.0
-            window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
+            phase = (self.phase + dt / cfg.cycle_time) % 1.0
+            window, taus = leg_windows(cfg.gait, cfg.duty_factor, phase)
+            holding, down = self._hold_liftoff(window, q_meas, tau_meas, dt, messages)
+            if holding:
+                window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
+            else:
+                self.phase = phase
             t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
             p_meas: FloatArray | None = None
             measured = False
             # Feet on the ground this tick: legs not in the air (landing or about to lift).
             grounded = np.array([self._swings[j] is None or not window[j] for j in range(6)])
             for i in range(6):
-                if not window[i]:
-                    self._window_used[i] = False
+                if not window[i] or down[i]:
+                    if not window[i]:
+                        self._window_used[i] = False
                     if self._swings[i] is not None:
                         swing = self._swings[i]
                         assert swing is not None
                         self._p_pred[i] = swing.curve.aep
+                        since = self._held if holding else held
+                        if since > 0.0:  # landed while a lift-off waited
+                            self._p_pred[i, :2] = _planar_flow(
+                                swing.curve.aep[:2], -self._twist[:2], -self._twist[2], since)
                         self._swings[i] = None
                         landed.append(i)
                     continue
@@ -628,7 +685,8 @@ class GaitPlanner:
                             lifted.append(i)
                 swing = self._swings[i]
                 if swing is not None:
-                    position[i], velocity[i] = self._target(i, swing, tau, t_sw)
+                    position[i], velocity[i] = self._target(i, swing, tau, t_sw,
+                                                            self._held if holding else 0.0)
 
             if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
                     and not self.in_swing.any()):
@@ -643,10 +701,13 @@ class GaitPlanner:
                     self.mode = GaitMode.STANDING
                     self._twist[:] = 0.0
 
+        if self.mode is GaitMode.STANDING or self._held == held:  # not held in this step
+            self._held = 0.0
         mask = self.in_swing
         self.status = GaitStatus(mode=self.mode, phase=self.phase, swing=mask,
                                  lifted=tuple(lifted), landed=tuple(landed), limited=limited,
-                                 stale_command=stale, messages=tuple(messages))
+                                 stale_command=stale, liftoff_held=self._held,
+                                 messages=tuple(messages))
         twist = BodyTwist(linear=np.array([self._twist[0], self._twist[1], 0.0]),
                           angular=np.array([0.0, 0.0, self._twist[2]]))
         return SwingTargets(mask, position, velocity), twist
@@ -656,6 +717,7 @@ class GaitPlanner:
     def _reset(self) -> None:
         self.mode = GaitMode.STANDING
         self.phase = 0.0
+        self._held = 0.0
         self._swings = [None] * 6
         self._window_used[:] = False
         self._twist[:] = 0.0
@@ -665,6 +727,92 @@ class GaitPlanner:
         # A foot that could not be re-centred in two tries (IK) is left where it is.
         d = np.linalg.norm(self._p_pred[:, :2] - self.neutral[:, :2], axis=1)
         return np.asarray((d <= self._active.settle_tolerance) | (self._recentred >= 2))
+
+    def _hold_liftoff(self, window: BoolArray, q_meas: FloatArray | None,
+                      tau_meas: FloatArray | None, dt: float,
+                      messages: list[str]) -> tuple[bool, BoolArray]:
+        """Whether the phase must stay where it is: legs would lift off (``window`` is the
+        new phase's) in the tick in which every leg in the air lands, and a landing foot is
+        still on its way down; adds to ``self._held`` when it holds. Also returns the
+        ``(6,)`` landing legs that are down already while it holds: they land now.
+
+        A foot is down when it was so in this tick and the last (a foot that bounces off
+        the ground as it lands, loaded one tick and not the next, is waited for).
+        """
+        cfg = self._active
+        none = np.zeros(6, dtype=bool)
+        down_now = self._feet_down(q_meas, tau_meas)
+        down_before, self._down_prev = self._down_prev, down_now
+        if cfg.liftoff_wait <= 0.0 or q_meas is None or dt <= 0.0:
+            return False, none
+        in_air = self.in_swing
+        landing = np.flatnonzero(in_air & ~window)
+        lifting = [i for i in range(6) if window[i] and not in_air[i]
+                   and not self._window_used[i] and self._may_lift(i)]
+        if not lifting or not landing.size or (in_air & window).any():
+            return False, none
+        p_meas = self._measured_feet(q_meas)
+        assert p_meas is not None
+        if not np.all(np.isfinite(p_meas[landing])):
+            return False, none
+        if self._held == 0.0:
+            self._ever_down[:] = False
+        self._ever_down |= down_now
+        down = (down_now & down_before)[landing]
+        if bool(np.all(down)):
+            return False, none
+        z_prev, self._z_wait = self._z_wait, p_meas[:, 2].copy()
+        descent = z_prev[landing] - p_meas[landing, 2]
+        stopped = (descent < STALL_DESCENT) & ~self._ever_down[landing]
+        if self._held > 0.0 and bool(np.all(stopped | down)):
+            return False, none  # the feet not down stopped coming down before touching
+        if self._held + dt > cfg.liftoff_wait + 1e-9:
+            self.liftoff_timeouts += 1
+            above = p_meas[landing, 2] - np.array([self._aep_z(int(j)) for j in landing])
+            fz = self._loads(q_meas, tau_meas)[landing]
+            late = ', '.join(f'leg{j + 1} ({1000 * a:.1f} mm above, {f:.1f} N)'
+                             for j, a, f, d in zip(landing, above, fz, down, strict=True)
+                             if not d)
+            messages.append(f'lift-off of {", ".join(f"leg{i + 1}" for i in lifting)} waited '
+                            f'{self._held:.3f} s for {late} to land; lifting anyway')
+            return False, none
+        if self._held == 0.0:
+            self.liftoff_waits += 1
+        self._held += dt
+        early = none.copy()
+        early[landing[down]] = True
+        return True, early
+
+    def _loads(self, q_meas: FloatArray, tau_meas: FloatArray | None) -> FloatArray:
+        """``(6,)`` N, vertical ground reaction of each foot (NaN when unknown)."""
+        if tau_meas is None:
+            return np.full(6, math.nan)
+        from myrmex_kinematics import foot_forces
+
+        return np.asarray(foot_forces(self.model, q_meas, tau_meas))[:, 2]
+
+    def _feet_down(self, q_meas: FloatArray | None,
+                   tau_meas: FloatArray | None) -> BoolArray:
+        """``(6,)`` legs in swing whose foot is down: carrying ``liftoff_load`` where the
+        efforts are known, else measured within ``touchdown_tolerance`` above its AEP."""
+        down = np.zeros(6, dtype=bool)
+        in_air = self.in_swing
+        if q_meas is None or not in_air.any() or self._active.liftoff_wait <= 0.0:
+            return down
+        p_meas = self._measured_feet(q_meas)
+        assert p_meas is not None
+        legs = np.flatnonzero(in_air)
+        above = p_meas[legs, 2] - np.array([self._aep_z(int(j)) for j in legs])
+        load = self._loads(q_meas, tau_meas)[legs]
+        with np.errstate(invalid='ignore'):
+            down[legs] = np.where(np.isfinite(load), load >= self._active.liftoff_load,
+                                  above <= self._active.touchdown_tolerance)
+        return down
+
+    def _aep_z(self, leg: int) -> float:
+        swing = self._swings[leg]
+        assert swing is not None
+        return float(swing.curve.aep[2])
 
     def _may_lift(self, leg: int) -> bool:
         if self.mode is GaitMode.WALKING:
@@ -720,17 +868,18 @@ class GaitPlanner:
         return None, f'leg{leg + 1}: no reachable swing from PEP {np.round(pep, 4).tolist()}; ' \
                      'the leg stays in stance'
 
-    def _target(self, leg: int, swing: _Swing, tau: float,
-                t_sw: float) -> tuple[FloatArray, FloatArray]:
+    def _target(self, leg: int, swing: _Swing, tau: float, t_sw: float,
+                held: float = 0.0) -> tuple[FloatArray, FloatArray]:
         """Joint position (3,) rad and velocity (3,) rad/s the plan has ``lead_time`` ahead.
 
         Within the swing it is the joint polynomial; past the touchdown it is the stance that
         follows, the AEP carried back by the current twist (a ground-fixed foot), so that the
         command of a foot that has landed moves with the ground instead of holding it.
+        ``held`` (s) is how long the phase has been held at ``tau`` (a lift-off waiting).
         """
         from myrmex_kinematics import ik, jacobian
 
-        ahead = tau + self._active.lead_time / t_sw
+        ahead = tau + (self._active.lead_time + held) / t_sw
         if ahead <= 1.0:
             q, qd, _ = swing.spline.evaluate(ahead)
             return q, qd / t_sw

@@ -52,6 +52,14 @@ TABLE = ParamTable([
     ParamSpec('touchdown_reference', 'lift_off', "height the swing aims at: lift_off (the "
               "foot's own lift-off height) or stance_plane (the plane of the measured feet on "
               'the ground at lift-off)', choices=TOUCHDOWN_REFERENCES),
+    ParamSpec('liftoff_wait', 0.1, 'longest time a lift-off in the tick of a touchdown '
+              '(tripod at duty factor 0.5) waits for the landing feet to be down (s); then the '
+              'legs lift anyway and a warning is logged; 0: no waiting', (0.0, 1.0)),
+    ParamSpec('liftoff_load', 1.0, 'a landing foot carrying this vertical load, computed '
+              'from the joint_states efforts, is down (N)', (0.0, 50.0)),
+    ParamSpec('touchdown_tolerance', 0.0005, 'without efforts in joint_states, a landing foot '
+              'measured this close above its touchdown point, or lower, is down (m)',
+              (0.0, 0.01)),
     ParamSpec('lead_time', 0.0, 'swing targets are the plan this far ahead of their stamp '
               "(s); the posture controller's period makes the feet follow the plan without the "
               "servos' one-period lag; 0: the plan at the stamp", (0.0, 0.5), read_only=True),
@@ -86,5 +94,8 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         knots=int(values['knots']),
         touchdown_depth=float(values['touchdown_depth']),
         touchdown_reference=str(values['touchdown_reference']),
+        touchdown_tolerance=float(values['touchdown_tolerance']),
+        liftoff_load=float(values['liftoff_load']),
+        liftoff_wait=float(values['liftoff_wait']),
         lead_time=float(values['lead_time']),
     )

@@ -174,6 +174,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
             msg = f'closed loop: period {posture_cfg.period} s is not a whole number of steps'
             raise ValueError(msg)
         js: JointSample | None = None
+        effort = np.full((6, 3), math.nan)
         attitude: ImuAttitude | None = None
         swing: SwingTargets | None = None
         twist: BodyTwist | None = None
@@ -184,6 +185,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
             if sim.due('joint_state_rate'):
                 sample = sim.joint_state()
                 js = JointSample(t, sample.position.reshape(6, 3).copy())
+                effort = sample.effort.reshape(6, 3).copy()
                 gt = sim.ground_truth()
                 if mahony is None:
                     attitude = _attitude(t, gt.orientation)
@@ -210,7 +212,8 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 sp = schedule(t)
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
                 targets, tw = planner.step(t, VelocityCommand(t, vx, vy, wz),
-                                           None if js is None else js.q)
+                                           None if js is None else js.q,
+                                           effort)
                 swing = SwingTargets(t, dict(zip(targets.joint_names(), targets.positions(),
                                                  strict=True)))
                 twist = BodyTwist(t, tw.linear.copy(), tw.angular.copy())

@@ -1,7 +1,8 @@
 """``gait_planner``: rclpy adapter over :class:`myrmex_control.gait.GaitPlanner`.
 
 Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10) and ``joint_states``
-(sensor_msgs/JointState, sensor-data QoS, history 100). Every tick (``rate`` Hz on the node
+(sensor_msgs/JointState, sensor-data QoS, history 100; ``effort``, when every joint has
+one, lets a lift-off wait for the landing feet to be loaded). Every tick (``rate`` Hz on the node
 clock, sim time under ``use_sim_time``; with ``tick_source: joint_states``, on the first
 ``joint_states`` sample at least ``1 / rate`` after the last tick, at that sample's stamp,
 so that a simulator in lockstep whose sim time advances in bursts gets every tick)
@@ -54,6 +55,7 @@ class GaitPlannerNode(Node):
         self._planner = GaitPlanner(load_model(), config_from_params(self._params.values))
         self._cmd: VelocityCommand | None = None
         self._q = np.full((6, 3), math.nan)
+        self._effort = np.full((6, 3), math.nan)
         self._q_rx_ns: int | None = None
         self._rejected = 0
         self._ticks = 0
@@ -92,10 +94,12 @@ class GaitPlannerNode(Node):
             self.get_logger().warning(f'{exc}: refused', throttle_duration_sec=2.0)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        for name, pos in zip(msg.name, msg.position, strict=False):
+        efforts = msg.effort if len(msg.effort) == len(msg.name) else ()
+        for k, (name, pos) in enumerate(zip(msg.name, msg.position, strict=False)):
             index = _JOINT_INDEX.get(name)
             if index is not None:
                 self._q[index] = pos
+                self._effort[index] = efforts[k] if efforts else math.nan
         self._q_rx_ns = self.get_clock().now().nanoseconds
         if self._on_samples:
             stamp = Time.from_msg(msg.header.stamp, clock_type=self.get_clock().clock_type)
@@ -110,11 +114,11 @@ class GaitPlannerNode(Node):
     def _tick(self, now: Time) -> None:
         self._last_tick_ns = now.nanoseconds
         t = now.nanoseconds * 1e-9
-        q = None
+        q = effort = None
         timeout_ns = float(self._params['joint_states_timeout']) * 1e9
         if self._q_rx_ns is not None and now.nanoseconds - self._q_rx_ns <= timeout_ns:
-            q = self._q.copy()
-        swing, twist = self._planner.step(t, self._cmd, q)
+            q, effort = self._q.copy(), self._effort.copy()
+        swing, twist = self._planner.step(t, self._cmd, q, effort)
         self._ticks += 1
         stamp = now.to_msg()
         targets = JointState()
@@ -152,6 +156,8 @@ class GaitPlannerNode(Node):
             KeyValue(key='cmd_vel_refused', value=str(self._rejected)),
             KeyValue(key='joint_states', value='none' if self._q_rx_ns is None else 'ok'),
             KeyValue(key='ticks', value=str(self._ticks)),
+            KeyValue(key='liftoff_waits', value=str(self._planner.liftoff_waits)),
+            KeyValue(key='liftoff_wait_timeouts', value=str(self._planner.liftoff_timeouts)),
         ]
         self._pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
                                                status=[status]))
