@@ -62,20 +62,11 @@ def sim_graph(scenario: str, period: float, gait: bool) -> list:
                      {'posture_controller': {'period': period}}, gait, '', None)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'issue 5 target met in 33 of 34 runs since gait_planner ticks on the simulated '
-    'joint_states; the run that failed (a clean-clone make test) had one sample of ~1000 not '
-    'inside. At duty factor 0.5 one tripod lifts in the tick the other lands: in 1 of 40 '
-    'experiments walk_flat runs a landing foot was 20 ms late and the body stood on three '
-    'feet with the CoG 3.4 mm outside, and in 4 more the loaded feet of one 10 ms sample '
-    'were two of one tripod and one of the other, the CoG 0.4-0.9 mm inside the triangle '
-    '(against 78-80 mm otherwise). src/myrmex_control/README.md, findings 3, 7, 9, 10, 11 '
-    'and 13. The bound stays as strict as the issue states it'))
 def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rclpy_context):
     """Issue 5: 0.5 m at 0.06 m/s with the CoG projection inside the loaded feet in every
-    10 ms sample. It used to fail on a landing tripod a millimetre off the ground at a switch
-    (src/myrmex_control/README.md, findings 3, 7, 9, 10 and 11); what is left is in
-    findings 13."""
+    10 ms sample. It used to fail, about once in 35 runs, at a tripod switch where the
+    landing feet were not loaded yet when the other tripod lifted; the lift-off now waits
+    for them (src/myrmex_control/README.md, findings 13 and 14)."""
     graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
                          wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
     settle = 1.0
