@@ -49,13 +49,13 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    reaction from the joint efforts, :func:`myrmex_kinematics.foot_forces`) or, where the
    efforts are not known, when it is measured within ``touchdown_tolerance`` above its AEP
    (FK of ``measured_q``), in this tick and the last (a foot that bounces as it lands is
-   waited for). A landing leg
-   whose foot is down lands at once; the others keep their targets, the AEP carried back
-   by the twist, as after any touchdown. The wait ends when every landing foot is down,
-   when those that have not touched yet came down less than :data:`STALL_DESCENT` in a tick
-   (stuck on something, or resting lightly), or after ``liftoff_wait`` (reported). Servos
-   that lag their commands then cannot leave the body on two feet of one tripod and one of
-   the other, nor let it drop onto feet that were still coming down.
+   waited for). A landing leg whose foot is down lands at once; the others keep their
+   targets, the AEP carried back by the twist, as after any touchdown. The wait ends when
+   every landing foot is down, when those that have not touched yet came down less than
+   :data:`STALL_DESCENT` in a tick (stuck on something, or resting lightly), or after
+   ``liftoff_wait`` (reported). Servos that lag their commands then cannot leave the body
+   on two feet of one tripod and one of the other, nor let it drop onto feet that were
+   still coming down.
 3. Stop: with no fresh non-zero command the twist ramps to zero and the gait continues
    only until every foot is back within ``settle_tolerance`` of its neutral point (a leg
    lifts only if its foot is not there yet), then all six legs stand: the swing set is
@@ -393,7 +393,7 @@ class GaitStatus:
         limited: the command was limited (speed, yaw rate or stride).
         stale_command: no fresh command.
         liftoff_held: s, how long the pending lift-off has waited for the landing feet to
-            be loaded (0 when none waits).
+            be down (0 when none waits).
         messages: human-readable problems of this step (shortened or skipped swings).
     """
 
