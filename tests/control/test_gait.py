@@ -269,13 +269,21 @@ def test_a_foot_stopped_above_its_touchdown_point_ends_the_wait(efforts):
 
 
 def test_a_foot_that_keeps_lagging_times_the_wait_out_and_says_so():
-    plant = Plant(instant(liftoff_wait=0.1), lag=0.01, slow={1: 0.3})
+    """Leg 2's servo is slow (300 ms): its foot is still coming down, millimetres up, when
+    the other tripod should lift. Within ``touchdown_window`` of its AEP it is waited for
+    until ``liftoff_wait``; further away it is not about to land, and nothing waits."""
+    plant = Plant(instant(liftoff_wait=0.1, touchdown_window=0.05), lag=0.01, slow={1: 0.3})
     plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
     messages = [m for r in plant.log for m in r['messages']]
     assert plant.planner.liftoff_timeouts >= 1
     assert re.fullmatch(r'lift-off of leg1, leg3, leg5 waited 0\.100 s for leg2 '
                         r'\(\d+\.\d mm above, nan N\) to land; lifting anyway', messages[0])
     assert max(r['held'] for r in plant.log) == pytest.approx(0.1)
+
+    plant = Plant(instant(liftoff_wait=0.1, touchdown_window=0.002), lag=0.01, slow={1: 0.3})
+    plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
+    assert plant.planner.liftoff_timeouts == 0
+    assert not any(r['messages'] for r in plant.log)
 
 
 @pytest.mark.parametrize('reference', ['stance_plane', 'lift_off'])

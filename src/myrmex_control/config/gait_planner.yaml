@@ -20,6 +20,7 @@ gait_planner:
     liftoff_wait: 0.1                # s, longest wait of a lift-off for the landing feet
     liftoff_load: 1.0                # N, a landing foot carrying this is down (efforts)
     touchdown_tolerance: 0.0005      # m, without efforts: one this close above its AEP
+    touchdown_window: 0.005          # m, one further than this from its AEP is not waited for
     lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9
     rate: 50.0                       # Hz

@@ -50,8 +50,10 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    efforts are not known, when it is measured within ``touchdown_tolerance`` above its AEP
    (FK of ``measured_q``), in this tick and the last (a foot that bounces as it lands is
    waited for). A landing leg whose foot is down lands at once; the others keep their
-   targets, the AEP carried back by the twist, as after any touchdown. The wait ends when
-   every landing foot is down, when those that have not touched yet came down less than
+   targets, the AEP carried back by the twist, as after any touchdown. A foot further than
+   ``touchdown_window`` from its AEP is not about to land (a hole under it, or moved by the
+   posture corrections) and is not waited for. The wait ends when every landing foot is
+   down or not waited for, when those that have not touched yet came down less than
    :data:`STALL_DESCENT` in a tick (stuck on something, or resting lightly), or after
    ``liftoff_wait`` (reported). Servos that lag their commands then cannot leave the body
    on two feet of one tripod and one of the other, nor let it drop onto feet that were
@@ -245,6 +247,8 @@ class GaitConfig:
             AEP (or lower) is down, m.
         liftoff_wait: longest time a lift-off in the tick of a touchdown waits for the
             landing feet, s; then the legs lift anyway and it is reported; 0: no waiting.
+        touchdown_window: a landing foot measured further than this from its AEP (above or
+            below) is not waited for, m.
         lead_time: the swing targets of a tick are the plan this far ahead of the tick, s
             (past the touchdown: the landed foot carried back by the twist). Set to the
             posture controller's period, in which its servos move to each command, the feet
@@ -271,6 +275,7 @@ class GaitConfig:
     touchdown_depth: float = 0.0
     touchdown_reference: str = 'lift_off'
     touchdown_tolerance: float = 0.0005
+    touchdown_window: float = 0.005
     liftoff_load: float = 1.0
     liftoff_wait: float = 0.1
     lead_time: float = 0.0
@@ -295,7 +300,7 @@ class GaitConfig:
                 errors.append(f'{name}: must be positive and finite, got {value!r}')
         for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
                      'deadband_yaw', 'touchdown_depth', 'lead_time', 'liftoff_load',
-                     'liftoff_wait', 'touchdown_tolerance'):
+                     'liftoff_wait', 'touchdown_tolerance', 'touchdown_window'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')
@@ -759,20 +764,23 @@ class GaitPlanner:
             self._ever_down[:] = False
         self._ever_down |= down_now
         down = (down_now & down_before)[landing]
-        if bool(np.all(down)):
+        above = p_meas[landing, 2] - np.array([self._aep_z(int(j)) for j in landing])
+        # A foot further than that from its AEP is not about to land (a hole under it, or
+        # the posture corrections moved it): nothing to wait for.
+        far = np.abs(above) > cfg.touchdown_window
+        if bool(np.all(down | far)):
             return False, none
         z_prev, self._z_wait = self._z_wait, p_meas[:, 2].copy()
         descent = z_prev[landing] - p_meas[landing, 2]
         stopped = (descent < STALL_DESCENT) & ~self._ever_down[landing]
-        if self._held > 0.0 and bool(np.all(stopped | down)):
+        if self._held > 0.0 and bool(np.all(stopped | down | far)):
             return False, none  # the feet not down stopped coming down before touching
         if self._held + dt > cfg.liftoff_wait + 1e-9:
             self.liftoff_timeouts += 1
-            above = p_meas[landing, 2] - np.array([self._aep_z(int(j)) for j in landing])
             fz = self._loads(q_meas, tau_meas)[landing]
             late = ', '.join(f'leg{j + 1} ({1000 * a:.1f} mm above, {f:.1f} N)'
-                             for j, a, f, d in zip(landing, above, fz, down, strict=True)
-                             if not d)
+                             for j, a, f, d in zip(landing, above, fz, down | far,
+                                                   strict=True) if not d)
             messages.append(f'lift-off of {", ".join(f"leg{i + 1}" for i in lifting)} waited '
                             f'{self._held:.3f} s for {late} to land; lifting anyway')
             return False, none

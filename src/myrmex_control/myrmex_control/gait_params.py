@@ -57,6 +57,9 @@ TABLE = ParamTable([
               'legs lift anyway and a warning is logged; 0: no waiting', (0.0, 1.0)),
     ParamSpec('liftoff_load', 1.0, 'a landing foot carrying this vertical load, computed '
               'from the joint_states efforts, is down (N)', (0.0, 50.0)),
+    ParamSpec('touchdown_window', 0.005, 'a landing foot measured further than this from its '
+              'touchdown point, above or below (a hole under it, or moved by the posture '
+              'corrections), is not waited for (m)', (0.0, 0.1)),
     ParamSpec('touchdown_tolerance', 0.0005, 'without efforts in joint_states, a landing foot '
               'measured this close above its touchdown point, or lower, is down (m)',
               (0.0, 0.01)),
@@ -95,6 +98,7 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         touchdown_depth=float(values['touchdown_depth']),
         touchdown_reference=str(values['touchdown_reference']),
         touchdown_tolerance=float(values['touchdown_tolerance']),
+        touchdown_window=float(values['touchdown_window']),
         liftoff_load=float(values['liftoff_load']),
         liftoff_wait=float(values['liftoff_wait']),
         lead_time=float(values['lead_time']),
