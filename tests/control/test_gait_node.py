@@ -112,3 +112,19 @@ def test_invalid_start_parameters_are_refused(rclpy_context):
     with pytest.raises(ParameterConfigError, match=r'wave_duty_factor: .*out of range'):
         GaitPlannerNode(context=rclpy_context.context, parameter_overrides=[
             Parameter('wave_duty_factor', value=0.5)])
+
+
+def test_joint_state_efforts_reach_the_planner_only_when_every_joint_has_one(rclpy_context,
+                                                                             gait):
+    """The lift-off wait uses the feet's loads from ``joint_states.effort``; a message whose
+    effort list does not match its names (none, as from the HMI bus) gives unknown loads."""
+    import numpy as np
+    from sensor_msgs.msg import JointState
+
+    node, _, _, _ = gait
+    q = [float(x) for x in MODEL.q_stand.reshape(18)]
+    tau = [0.01 * k for k in range(18)]
+    node._on_joint_states(JointState(name=list(JOINT_NAMES), position=q, effort=tau))
+    np.testing.assert_allclose(node._effort.reshape(18), tau)
+    node._on_joint_states(JointState(name=list(JOINT_NAMES), position=q, effort=tau[:6]))
+    assert np.isnan(node._effort).all()
