@@ -153,6 +153,31 @@ def test_platform_tilt_shows_in_the_imu_as_scripted(robot: RobotInfo) -> None:
             assert np.all(sim.contacts().force > 0.5)           # still on six feet
 
 
+@pytest.mark.slow
+def test_the_gyro_measures_the_rotation_of_the_body(robot: RobotInfo) -> None:
+    """Integrated over the platform's roll ramps, the rate readings (noise off) give the
+    body's change of attitude from the ground truth: the rate is the rotation between two
+    readings, whatever part of it the contact solver made without a velocity."""
+    cfg = SimConfig(scenario='platform3', noise=False)
+    with Simulator(cfg, robot) as sim:
+        sim.advance(round(14.0 / sim.dt))
+        sim.imu()
+        R0 = np.array(pb.getMatrixFromQuaternion(sim.ground_truth().orientation.tolist()))
+        R = R0.reshape(3, 3)
+        for _ in range(1000):                 # 10 s of 100 Hz readings: +10, -10 deg, back
+            sim.advance(4)
+            w = sim.imu().gyro * 0.01
+            angle = float(np.linalg.norm(w))
+            if angle > 0.0:
+                k = w / angle
+                K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+                R = R @ (np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K)
+            truth = np.array(pb.getMatrixFromQuaternion(
+                sim.ground_truth().orientation.tolist())).reshape(3, 3)
+            error = math.degrees(math.acos(np.clip((np.trace(R.T @ truth) - 1.0) / 2, -1, 1)))
+            assert error < 0.01, f'{error:.4f} deg off the truth at {sim.t:.2f} s'
+
+
 def test_three_legs_on_the_platform(robot: RobotInfo) -> None:
     cfg = SimConfig(scenario='platform3', noise=False)
     with Simulator(cfg, robot) as sim:

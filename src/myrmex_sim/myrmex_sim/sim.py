@@ -220,6 +220,7 @@ class Simulator:
         self._base_step = -1
         base = self._base()
         self._imu_v_prev = base.linear.copy()
+        self._imu_R_prev = base.R.copy()
         self._imu_t_prev = 0.0
         self.clamped_commands = 0
 
@@ -405,19 +406,31 @@ class Simulator:
         return GroundTruth(self.t_ns, b.position, b.orientation, linear, angular)
 
     def imu(self) -> ImuReading:
-        """IMU reading now; acceleration is the mean over the time since the last reading."""
+        """IMU reading now; acceleration and rate are the means over the time since the last
+        reading.
+
+        The rate is the rotation of the body between the two readings over their interval,
+        not pybullet's base angular velocity: the contact solver also corrects positions
+        without velocities, and on three legs on the tilted platform it turned the body by
+        +3.7 deg in 2 s while the angular velocity integrated to -4.1 deg. A rate gyro
+        measures the rotation that happened.
+        """
         b = self._base()
         t = self.t
         if t > self._imu_t_prev:
-            accel = (b.linear - self._imu_v_prev) / (t - self._imu_t_prev)
+            dt = t - self._imu_t_prev
+            accel = (b.linear - self._imu_v_prev) / dt
+            angular = _rotvec(self._imu_R_prev.T @ b.R) / dt
         else:
             accel = np.zeros(3)
+            angular = b.angular @ b.R
         self._imu_v_prev = b.linear.copy()
+        self._imu_R_prev = b.R.copy()
         self._imu_t_prev = t
-        # One product turns all three world vectors into imu_link axes (rows: v @ R = R^T v).
-        world = np.array([accel, b.angular, self.mag_field_world])
+        # One product turns the world vectors into imu_link axes (rows: v @ R = R^T v).
+        world = np.array([accel, self.mag_field_world])
         world[0, 2] += GRAVITY
-        specific, angular, field = world @ b.R
+        specific, field = world @ b.R
         return self.imu_sensor.read(t, specific, angular, field)
 
     def contacts(self) -> ContactSample:
@@ -437,6 +450,14 @@ class Simulator:
     def platform_angles(self) -> tuple[float, float]:
         """Actual ``(pitch, roll)`` of the tilting platform, rad (zeros without one)."""
         return self.platform.angles() if self.platform is not None else (0.0, 0.0)
+
+
+def _rotvec(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vector (3,) rad of a rotation matrix (angle below pi)."""
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = float(np.linalg.norm(w))
+    angle = math.atan2(s, 0.5 * (float(np.trace(R)) - 1.0))
+    return w if s < 1e-12 else w * (angle / s)
 
 
 def run(steps: int, config: SimConfig | None = None, robot: RobotInfo | None = None,
