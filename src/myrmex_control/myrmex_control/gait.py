@@ -646,14 +646,13 @@ class GaitPlanner:
         if self.mode is not GaitMode.STANDING:
             phase = (self.phase + dt / cfg.cycle_time) % 1.0
             window, taus = leg_windows(cfg.gait, cfg.duty_factor, phase)
-            holding, down = self._hold_liftoff(window, q_meas, tau_meas, dt, messages)
+            p_meas = self._measured_feet(q_meas)
+            holding, down = self._hold_liftoff(window, p_meas, q_meas, tau_meas, dt, messages)
             if holding:
                 window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
             else:
                 self.phase = phase
             t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
-            p_meas: FloatArray | None = None
-            measured = False
             # Feet on the ground this tick: legs not in the air (landing or about to lift).
             grounded = np.array([self._swings[j] is None or not window[j] for j in range(6)])
             for i in range(6):
@@ -675,8 +674,6 @@ class GaitPlanner:
                 if self._swings[i] is None and not self._window_used[i]:
                     self._window_used[i] = True
                     if self._may_lift(i):
-                        if not measured:  # FK only on the ticks that need a lift-off point
-                            p_meas, measured = self._measured_feet(q_meas), True
                         pep = p_meas[i] if p_meas is not None and np.all(
                             np.isfinite(p_meas[i])) else self._p_pred[i]
                         if self.mode is GaitMode.STOPPING:
@@ -733,41 +730,48 @@ class GaitPlanner:
         d = np.linalg.norm(self._p_pred[:, :2] - self.neutral[:, :2], axis=1)
         return np.asarray((d <= self._active.settle_tolerance) | (self._recentred >= 2))
 
-    def _hold_liftoff(self, window: BoolArray, q_meas: FloatArray | None,
-                      tau_meas: FloatArray | None, dt: float,
+    def _hold_liftoff(self, window: BoolArray, p_meas: FloatArray | None,
+                      q_meas: FloatArray | None, tau_meas: FloatArray | None, dt: float,
                       messages: list[str]) -> tuple[bool, BoolArray]:
         """Whether the phase must stay where it is: legs would lift off (``window`` is the
         new phase's) in the tick in which every leg in the air lands, and a landing foot is
         still on its way down; adds to ``self._held`` when it holds. Also returns the
         ``(6,)`` landing legs that are down already while it holds: they land now.
 
-        A foot is down when it was so in this tick and the last (a foot that bounces off
-        the ground as it lands, loaded one tick and not the next, is waited for).
+        ``p_meas`` are the measured feet (FK of ``q_meas``). A foot is down when it was so
+        in this tick and the last (a foot that bounces off the ground as it lands, loaded
+        one tick and not the next, is waited for).
         """
         cfg = self._active
         none = np.zeros(6, dtype=bool)
-        down_now = self._feet_down(q_meas, tau_meas)
-        down_before, self._down_prev = self._down_prev, down_now
-        if cfg.liftoff_wait <= 0.0 or q_meas is None or dt <= 0.0:
-            return False, none
         in_air = self.in_swing
+        if cfg.liftoff_wait <= 0.0 or p_meas is None or q_meas is None or not in_air.any():
+            self._down_prev = none
+            return False, none
+        # (6,) m, height of each foot in the air above its AEP (NaN for the others)
+        above = p_meas[:, 2] - np.array([s.curve.aep[2] if s is not None else math.nan
+                                         for s in self._swings])
+        from myrmex_kinematics import foot_forces
+
+        loads = (np.full(6, math.nan) if tau_meas is None
+                 else np.asarray(foot_forces(self.model, q_meas, tau_meas))[:, 2])
+        with np.errstate(invalid='ignore'):
+            down_now = in_air & np.where(np.isfinite(loads), loads >= cfg.liftoff_load,
+                                         above <= cfg.touchdown_tolerance)
+        down_before, self._down_prev = self._down_prev, down_now
         landing = np.flatnonzero(in_air & ~window)
         lifting = [i for i in range(6) if window[i] and not in_air[i]
                    and not self._window_used[i] and self._may_lift(i)]
-        if not lifting or not landing.size or (in_air & window).any():
-            return False, none
-        p_meas = self._measured_feet(q_meas)
-        assert p_meas is not None
-        if not np.all(np.isfinite(p_meas[landing])):
+        if (dt <= 0.0 or not lifting or not landing.size or (in_air & window).any()
+                or not np.all(np.isfinite(above[landing]))):
             return False, none
         if self._held == 0.0:
             self._ever_down[:] = False
         self._ever_down |= down_now
         down = (down_now & down_before)[landing]
-        above = p_meas[landing, 2] - np.array([self._aep_z(int(j)) for j in landing])
         # A foot further than that from its AEP is not about to land (a hole under it, or
         # the posture corrections moved it): nothing to wait for.
-        far = np.abs(above) > cfg.touchdown_window
+        far = np.abs(above[landing]) > cfg.touchdown_window
         if bool(np.all(down | far)):
             return False, none
         z_prev, self._z_wait = self._z_wait, p_meas[:, 2].copy()
@@ -777,10 +781,8 @@ class GaitPlanner:
             return False, none  # the feet not down stopped coming down before touching
         if self._held + dt > cfg.liftoff_wait + 1e-9:
             self.liftoff_timeouts += 1
-            fz = self._loads(q_meas, tau_meas)[landing]
-            late = ', '.join(f'leg{j + 1} ({1000 * a:.1f} mm above, {f:.1f} N)'
-                             for j, a, f, d in zip(landing, above, fz, down | far,
-                                                   strict=True) if not d)
+            late = ', '.join(f'leg{j + 1} ({1000 * above[j]:.1f} mm above, {loads[j]:.1f} N)'
+                             for j, d in zip(landing, down | far, strict=True) if not d)
             messages.append(f'lift-off of {", ".join(f"leg{i + 1}" for i in lifting)} waited '
                             f'{self._held:.3f} s for {late} to land; lifting anyway')
             return False, none
@@ -790,37 +792,6 @@ class GaitPlanner:
         early = none.copy()
         early[landing[down]] = True
         return True, early
-
-    def _loads(self, q_meas: FloatArray, tau_meas: FloatArray | None) -> FloatArray:
-        """``(6,)`` N, vertical ground reaction of each foot (NaN when unknown)."""
-        if tau_meas is None:
-            return np.full(6, math.nan)
-        from myrmex_kinematics import foot_forces
-
-        return np.asarray(foot_forces(self.model, q_meas, tau_meas))[:, 2]
-
-    def _feet_down(self, q_meas: FloatArray | None,
-                   tau_meas: FloatArray | None) -> BoolArray:
-        """``(6,)`` legs in swing whose foot is down: carrying ``liftoff_load`` where the
-        efforts are known, else measured within ``touchdown_tolerance`` above its AEP."""
-        down = np.zeros(6, dtype=bool)
-        in_air = self.in_swing
-        if q_meas is None or not in_air.any() or self._active.liftoff_wait <= 0.0:
-            return down
-        p_meas = self._measured_feet(q_meas)
-        assert p_meas is not None
-        legs = np.flatnonzero(in_air)
-        above = p_meas[legs, 2] - np.array([self._aep_z(int(j)) for j in legs])
-        load = self._loads(q_meas, tau_meas)[legs]
-        with np.errstate(invalid='ignore'):
-            down[legs] = np.where(np.isfinite(load), load >= self._active.liftoff_load,
-                                  above <= self._active.touchdown_tolerance)
-        return down
-
-    def _aep_z(self, leg: int) -> float:
-        swing = self._swings[leg]
-        assert swing is not None
-        return float(swing.curve.aep[2])
 
     def _may_lift(self, leg: int) -> bool:
         if self.mode is GaitMode.WALKING:
