@@ -20,6 +20,7 @@ from myrmex_kinematics import (
     rotation_from_paper_angles,
     rotation_from_rotvec,
     rotation_from_rpy,
+    rotvec_from_rotation,
     rpy_from_rotation,
     skew,
     twist_flow,
@@ -161,3 +162,18 @@ def test_twist_flow_takes_one_twist() -> None:
     msg = r'twist_flow takes one twist, got v \(2, 3\) and w \(3,\)'
     with pytest.raises(ShapeError, match=msg):
         twist_flow(np.zeros((2, 3)), np.zeros(3), 0.1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(0.0, 3.1))
+def test_rotvec_from_rotation_inverts_rodrigues(axis: list[float], theta: float) -> None:
+    a = np.asarray(axis)
+    if np.linalg.norm(a) < 1e-3:
+        a = np.array([1.0, 0.0, 0.0])
+    w = a / np.linalg.norm(a) * theta
+    np.testing.assert_allclose(rotvec_from_rotation(rotation_from_rotvec(w)), w, atol=1e-9)
+    small = 1e-7 * a
+    np.testing.assert_allclose(rotvec_from_rotation(rotation_from_rotvec(small)), small,
+                               atol=1e-15)
+    with pytest.raises(ShapeError, match=r'R: expected shape \(3, 3\)'):
+        rotvec_from_rotation(np.eye(4))

@@ -8,6 +8,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
+import myrmex_kinematics as mk
 from myrmex_sim.errors import CommandError
 from myrmex_sim.imu import GRAVITY
 from myrmex_sim.robot import JOINT_NAMES, RobotInfo, load_robot_info
@@ -166,12 +167,7 @@ def test_the_gyro_measures_the_rotation_of_the_body(robot: RobotInfo) -> None:
         R = R0.reshape(3, 3)
         for _ in range(1000):                 # 10 s of 100 Hz readings: +10, -10 deg, back
             sim.advance(4)
-            w = sim.imu().gyro * 0.01
-            angle = float(np.linalg.norm(w))
-            if angle > 0.0:
-                k = w / angle
-                K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-                R = R @ (np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K)
+            R = R @ mk.rotation_from_rotvec(sim.imu().gyro * 0.01)
             truth = np.array(pb.getMatrixFromQuaternion(
                 sim.ground_truth().orientation.tolist())).reshape(3, 3)
             error = math.degrees(math.acos(np.clip((np.trace(R.T @ truth) - 1.0) / 2, -1, 1)))

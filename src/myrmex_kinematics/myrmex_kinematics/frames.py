@@ -62,6 +62,7 @@ __all__ = [
     'rotation_from_paper_angles',
     'rotation_from_rotvec',
     'rotation_from_rpy',
+    'rotvec_from_rotation',
     'rpy_from_rotation',
     'skew',
     'twist_flow',
@@ -135,6 +136,22 @@ def rotation_from_rotvec(w: ArrayLike) -> FloatArray:
     K = skew(w_ / th)
     R: FloatArray = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
     return R
+
+
+def rotvec_from_rotation(R: ArrayLike) -> FloatArray:
+    """Rotation vector (3,) rad of a rotation matrix ``R`` (3, 3), angle in ``[0, pi)``: the
+    inverse of :func:`rotation_from_rotvec`."""
+    R_ = np.asarray(R, dtype=np.float64)
+    if R_.shape != (3, 3):
+        msg = f'R: expected shape (3, 3), got {R_.shape}'
+        raise ShapeError(msg)
+    w = 0.5 * np.array([R_[2, 1] - R_[1, 2], R_[0, 2] - R_[2, 0], R_[1, 0] - R_[0, 1]])
+    s = float(np.linalg.norm(w))
+    if s < 1e-12:
+        return w
+    angle = math.atan2(s, 0.5 * (float(np.trace(R_)) - 1.0))
+    out: FloatArray = w * (angle / s)
+    return out
 
 
 def twist_flow(v: ArrayLike, w: ArrayLike, t: float) -> tuple[FloatArray, FloatArray]:

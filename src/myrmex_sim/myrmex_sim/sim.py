@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from myrmex_kinematics.frames import rotvec_from_rotation
 from myrmex_sim.bus import BusSchedule, hmi_frame_time
 from myrmex_sim.errors import CommandError
 from myrmex_sim.imu import GRAVITY, ImuNoise, ImuReading, ImuSensor
@@ -420,7 +421,7 @@ class Simulator:
         if t > self._imu_t_prev:
             dt = t - self._imu_t_prev
             accel = (b.linear - self._imu_v_prev) / dt
-            angular = _rotvec(self._imu_R_prev.T @ b.R) / dt
+            angular = rotvec_from_rotation(self._imu_R_prev.T @ b.R) / dt
         else:
             accel = np.zeros(3)
             angular = b.angular @ b.R
@@ -450,14 +451,6 @@ class Simulator:
     def platform_angles(self) -> tuple[float, float]:
         """Actual ``(pitch, roll)`` of the tilting platform, rad (zeros without one)."""
         return self.platform.angles() if self.platform is not None else (0.0, 0.0)
-
-
-def _rotvec(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation vector (3,) rad of a rotation matrix (angle below pi)."""
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = float(np.linalg.norm(w))
-    angle = math.atan2(s, 0.5 * (float(np.trace(R)) - 1.0))
-    return w if s < 1e-12 else w * (angle / s)
 
 
 def run(steps: int, config: SimConfig | None = None, robot: RobotInfo | None = None,
