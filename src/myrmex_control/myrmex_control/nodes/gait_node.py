@@ -2,8 +2,9 @@
 
 Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10) and ``joint_states``
 (sensor_msgs/JointState, sensor-data QoS, history 100; ``effort``, when every joint has
-one, lets a lift-off wait for the landing feet to be loaded). Every tick (``rate`` Hz on the node
-clock, sim time under ``use_sim_time``; with ``tick_source: joint_states``, on the first
+one, gives the feet's loads, by which a lift-off knows the landing feet are down). Every
+tick (``rate`` Hz on the node clock, sim time under ``use_sim_time``; with
+``tick_source: joint_states``, on the first
 ``joint_states`` sample at least ``1 / rate`` after the last tick, at that sample's stamp,
 so that a simulator in lockstep whose sim time advances in bursts gets every tick)
 publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
