@@ -28,11 +28,11 @@ from mcap.reader import make_reader  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from myrmex_control.bag.qos import reliable_profile  # noqa: E402
-from myrmex_control.bag.reader import BagReader  # noqa: E402
-from myrmex_control.bag.repair import repair_bag  # noqa: E402
-from myrmex_control.bag.writer import BagWriter, StorageOptions  # noqa: E402
-from myrmex_control.bringup.env import node_env, reserve_domain  # noqa: E402
+from myrmex_bag.qos import reliable_profile  # noqa: E402
+from myrmex_bag.reader import BagReader  # noqa: E402
+from myrmex_bag.repair import repair_bag  # noqa: E402
+from myrmex_bag.writer import BagWriter, StorageOptions  # noqa: E402
+from myrmex_bringup.env import node_env, reserve_domain  # noqa: E402
 
 OUT = sys.stdout
 N = 20_000
@@ -106,9 +106,9 @@ def bench_replay(root: Path, domain: int) -> None:
     node.create_subscription(JointState, '/joint_states',
                              lambda _m, info: received.append(info['received_timestamp']),
                              QoSProfile(depth=500))
-    from myrmex_control.bringup.launcher import find_executable
+    from myrmex_bringup.launcher import find_executable
 
-    player = subprocess.Popen([str(find_executable('myrmex_control', 'myrmex_bag', env)), 'play',
+    player = subprocess.Popen([str(find_executable('myrmex_bag', 'myrmex_bag', env)), 'play',
                                str(bag), '--wait-for-subscribers', '30'], env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

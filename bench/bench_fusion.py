@@ -25,7 +25,7 @@ from myrmex_control.imu_synthetic import (
     tilt_errors_deg,
     vibration,
 )
-from myrmex_control.quaternion import quat_from_euler
+from myrmex_kinematics.quaternion import quat_from_euler
 
 
 def tilt_errors(cfg: FusionConfig, s: Stream, q0: np.ndarray | None = None) -> np.ndarray:

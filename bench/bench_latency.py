@@ -76,9 +76,9 @@ def bench(seconds: float, rate: float, domain_id: int) -> int:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState, MagneticField
 
-    from myrmex_control.bringup.env import node_env
-    from myrmex_control.bringup.graph import build_graph
-    from myrmex_control.bringup.launcher import Launcher
+    from myrmex_bringup.env import node_env
+    from myrmex_bringup.graph import build_graph
+    from myrmex_bringup.launcher import Launcher
     from myrmex_kinematics import JOINT_NAMES, load_model
 
     period = 1.0 / rate
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         return relay_main(*args.relay)
     if args.domain_id is not None:
         return bench(args.seconds, args.rate, args.domain_id)
-    from myrmex_control.bringup.env import reserve_domain
+    from myrmex_bringup.env import reserve_domain
 
     with reserve_domain() as domain:
         return bench(args.seconds, args.rate, domain)

@@ -19,7 +19,7 @@ import sys
 import time
 from typing import Any
 
-from myrmex_control.bringup.env import node_env, reserve_domain
+from myrmex_bringup.env import node_env, reserve_domain
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = sys.stdout

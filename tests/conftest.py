@@ -17,9 +17,9 @@ import pytest
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 
-from myrmex_control.bringup.env import reserve_domain
-from myrmex_control.bringup.graph import NodeLaunch
-from myrmex_control.bringup.launcher import Launcher
+from myrmex_bringup.env import reserve_domain
+from myrmex_bringup.graph import NodeLaunch
+from myrmex_bringup.launcher import Launcher
 from support.ros import RclpyHarness
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,7 +97,7 @@ class GraphProcesses:
 def launch_nodes(rclpy_context: RclpyHarness) -> Iterator[Callable[..., GraphProcesses]]:
     """Start installed executables as processes in the test's domain; always torn down.
 
-    Call it with a list of :class:`NodeLaunch` (see ``myrmex_control.bringup.graph``), the
+    Call it with a list of :class:`NodeLaunch` (see ``myrmex_bringup.graph``), the
     namespace, and what to wait for: every ROS node of the list in the graph (always) and
     ``wait_topics`` among the graph's topics, within ``timeout`` seconds. A failure reports
     the processes' output.

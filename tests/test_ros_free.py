@@ -1,4 +1,8 @@
-"""The cores stay ROS-free: only modules in a ``nodes`` subpackage may import rclpy."""
+"""The cores stay ROS-free: only modules in a ``nodes`` subpackage may import rclpy.
+
+``myrmex_ros_util`` is the exception by design: it is the node glue every ``nodes`` module
+starts through, so it is the one package whose job is ROS.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,9 @@ import subprocess
 import sys
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ('myrmex_kinematics', 'myrmex_control', 'myrmex_hw', 'myrmex_sim')
+ROS_GLUE = ('myrmex_ros_util',)
+PACKAGES = tuple(sorted(path.parent.name for path in (REPO / 'src').glob('*/package.xml')
+                        if path.parent.name not in ROS_GLUE))
 
 
 def core_modules() -> list[tuple[str, Path]]:
@@ -56,7 +62,7 @@ def test_importing_every_core_module_loads_no_rclpy() -> None:
         "        print('rclpy loaded by ' + name)\n"
         '        sys.exit(1)\n'
     )
-    paths = [str(REPO / 'src' / p) for p in PACKAGES]
+    paths = [str(path.parent) for path in (REPO / 'src').glob('*/package.xml')]
     env_path = ':'.join(paths)
     result = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                             env={**__import__('os').environ, 'PYTHONPATH': env_path},

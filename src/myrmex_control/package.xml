@@ -3,7 +3,7 @@
 <package format="3">
   <name>myrmex_control</name>
   <version>0.1.0</version>
-  <description>IMU fusion, tripod/ripple/wave gait and leg trajectory planner, whole-body posture controller; the launcher, bag tools and experiments of Myrmex.</description>
+  <description>IMU fusion, tripod/ripple/wave gait and leg trajectory planner, whole-body posture controller of Myrmex.</description>
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,17 +16,13 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>myrmex_kinematics</exec_depend>
-  <!-- The graph, launch files and experiments start the sim and hardware executables. -->
-  <exec_depend>myrmex_sim</exec_depend>
-  <exec_depend>myrmex_hw</exec_depend>
+  <exec_depend>myrmex_ros_util</exec_depend>
+  <!-- posture_rerun reads bags. -->
+  <exec_depend>myrmex_bag</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

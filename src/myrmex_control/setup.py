@@ -27,7 +27,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         *_share('config'),
-        *_share('launch'),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -35,7 +34,7 @@ setup(
     maintainer_email='dev@myrmex.invalid',
     description=(
         'IMU fusion, tripod/ripple/wave gait and leg trajectory planner, whole-body '
-        'posture controller; the launcher, bag tools and experiments of Myrmex.'
+        'posture controller of Myrmex.'
     ),
     license='Apache-2.0',
     entry_points={
@@ -43,10 +42,7 @@ setup(
             'imu_fusion = myrmex_control.nodes.fusion_node:main',
             'gait_planner = myrmex_control.nodes.gait_node:main',
             'posture_controller = myrmex_control.nodes.posture_node:main',
-            'myrmex_launch = myrmex_control.bringup.launcher:main',
-            'myrmex_bag = myrmex_control.bag.cli:main',
-            'description_publisher = myrmex_control.nodes.description_publisher:main',
-            'experiments = myrmex_control.experiments.cli:main',
+            'posture_rerun = myrmex_control.rerun:main',
         ],
     },
 )

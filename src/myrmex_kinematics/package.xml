@@ -9,7 +9,6 @@
 
   <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>rclpy</exec_depend>  <!-- nodes/: the shared node main and spin -->
   <exec_depend>python3-yaml</exec_depend>
   <!-- optional: compiled fast path; the package falls back to numpy without it -->
   <exec_depend>python3-numba</exec_depend>

@@ -12,13 +12,13 @@ from mcap_ros2.decoder import DecoderFactory
 import pytest
 import yaml
 
-from myrmex_control.bag.errors import BagError, TypeNotFoundError
-from myrmex_control.bag.info import format_info
-from myrmex_control.bag.metadata import BagMetadata
-from myrmex_control.bag.qos import dump_profiles, load_profiles, make_profile, reliable_profile
-from myrmex_control.bag.reader import BagReader
-from myrmex_control.bag.typesupport import full_definition, type_hash
-from myrmex_control.bag.writer import BagWriter, StorageOptions
+from myrmex_bag.errors import BagError, TypeNotFoundError
+from myrmex_bag.info import format_info
+from myrmex_bag.metadata import BagMetadata
+from myrmex_bag.qos import dump_profiles, load_profiles, make_profile, reliable_profile
+from myrmex_bag.reader import BagReader
+from myrmex_bag.typesupport import full_definition, type_hash
+from myrmex_bag.writer import BagWriter, StorageOptions
 
 
 def write_bag(path: Path, options: StorageOptions, count: int = 60) -> list[tuple[str, int, int]]:
@@ -171,7 +171,7 @@ def test_qos_yaml_round_trip(profiles: list[dict[str, object]]) -> None:
 @settings(max_examples=30, deadline=None)
 @given(st.lists(qos_strategy, max_size=2), st.integers(0, 2**62), st.integers(0, 2**40))
 def test_metadata_round_trip(profiles: list[dict[str, object]], start: int, span: int) -> None:
-    from myrmex_control.bag.metadata import FileInfo, TopicInfo
+    from myrmex_bag.metadata import FileInfo, TopicInfo
 
     meta = BagMetadata(topics=[TopicInfo('/a', 'std_msgs/msg/String', profiles, 'RIHS01_x', 'cdr',
                                          3)],

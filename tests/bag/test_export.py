@@ -12,11 +12,11 @@ import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu
 
-from myrmex_control.bag.decode import quaternion_to_roll_pitch_yaw
-from myrmex_control.bag.errors import BagError
-from myrmex_control.bag.export import attitude_series, export_csv, plot_attitude
-from myrmex_control.bag.qos import reliable_profile
-from myrmex_control.bag.writer import BagWriter
+from myrmex_bag.decode import quaternion_to_roll_pitch_yaw
+from myrmex_bag.errors import BagError
+from myrmex_bag.export import attitude_series, export_csv, plot_attitude
+from myrmex_bag.qos import reliable_profile
+from myrmex_bag.writer import BagWriter
 
 
 def tilted_imu_bag(path: Path) -> Path:

@@ -7,10 +7,10 @@ from hypothesis import strategies as st
 import pytest
 from rclpy.serialization import serialize_message
 
-from myrmex_control.bag.decode import decoder
-from myrmex_control.bag.errors import BagError
-from myrmex_control.bag.playback import PlaybackClock, parse_remaps, parse_topics, remap
-from myrmex_control.bag.typesupport import message_class
+from myrmex_bag.decode import decoder
+from myrmex_bag.errors import BagError
+from myrmex_bag.playback import PlaybackClock, parse_remaps, parse_topics, remap
+from myrmex_bag.typesupport import message_class
 
 names = st.from_regex(r'/?[a-z][a-z0-9_]{0,8}(/[a-z][a-z0-9_]{0,8}){0,2}', fullmatch=True)
 

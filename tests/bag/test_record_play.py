@@ -23,9 +23,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
-from myrmex_control.bag.qos import reliable_profile
-from myrmex_control.bag.writer import BagWriter, StorageOptions
-from myrmex_control.bringup.launcher import find_executable
+from myrmex_bag.qos import reliable_profile
+from myrmex_bag.writer import BagWriter, StorageOptions
+from myrmex_bringup.launcher import find_executable
 
 pytestmark = pytest.mark.integration
 
@@ -36,7 +36,7 @@ def bag_cli(ros_domain: int) -> Iterator[Any]:
     procs: list[subprocess.Popen[bytes]] = []
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    exe = str(find_executable('myrmex_control', 'myrmex_bag', env))
+    exe = str(find_executable('myrmex_bag', 'myrmex_bag', env))
 
     def start(*args: str) -> subprocess.Popen[bytes]:
         proc = subprocess.Popen([exe, *args], env=env, stdout=subprocess.PIPE,

@@ -17,12 +17,12 @@ import pytest
 import yaml
 import zstandard
 
-from myrmex_control.bag.errors import BagFormatError
-from myrmex_control.bag.info import format_info
-from myrmex_control.bag.qos import sensor_data_profile
-from myrmex_control.bag.reader import BagReader
-from myrmex_control.bag.repair import repair_bag
-from myrmex_control.bag.writer import BagWriter, StorageOptions
+from myrmex_bag.errors import BagFormatError
+from myrmex_bag.info import format_info
+from myrmex_bag.qos import sensor_data_profile
+from myrmex_bag.reader import BagReader
+from myrmex_bag.repair import repair_bag
+from myrmex_bag.writer import BagWriter, StorageOptions
 
 COUNT = 400
 

@@ -22,11 +22,11 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
-from myrmex_control.bag.errors import BagError
-from myrmex_control.bag.rerun import rerun_bag
-from myrmex_control.bringup.graph import NodeLaunch
-from myrmex_control.bringup.launcher import find_executable
+from myrmex_bag.errors import BagError
+from myrmex_bringup.graph import NodeLaunch
+from myrmex_bringup.launcher import find_executable
 from myrmex_control.posture import JOINT_NAMES, roll_pitch_to_quat
+from myrmex_control.rerun import rerun_bag
 from myrmex_kinematics import load_model
 
 pytestmark = pytest.mark.integration
@@ -35,7 +35,7 @@ pytestmark = pytest.mark.integration
 def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(rclpy_context.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    exe = str(find_executable('myrmex_control', 'myrmex_bag', env))
+    exe = str(find_executable('myrmex_bag', 'myrmex_bag', env))
     recorder = subprocess.Popen([exe, 'record', '--all', '-o', str(bag), '--exclude', '^/rosout$'],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
@@ -121,7 +121,7 @@ def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
     assert not rerun_bag(controller_bag, overrides={'k_roll': 0.3}).passed
     assert not rerun_bag(controller_bag, overrides={'k_pitch': 0.25}).passed
 
-    cli = subprocess.run([str(find_executable('myrmex_control', 'myrmex_bag', os.environ)),
+    cli = subprocess.run([str(find_executable('myrmex_bag', 'myrmex_bag', os.environ)),
                           'rerun', str(controller_bag)], capture_output=True, text=True,
                          timeout=120, check=False)
     assert cli.returncode == 0, cli.stdout + cli.stderr
@@ -130,8 +130,8 @@ def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
 
 def late_copy(bag: Path, dest: Path, skip_fraction: float) -> Path:
     """A copy of ``bag`` without its first messages: a recorder started late."""
-    from myrmex_control.bag.reader import BagReader
-    from myrmex_control.bag.writer import BagWriter
+    from myrmex_bag.reader import BagReader
+    from myrmex_bag.writer import BagWriter
 
     reader = BagReader(bag)
     messages = list(reader.messages())
@@ -159,7 +159,7 @@ def test_rerun_of_a_bag_that_starts_mid_run(controller_bag: Path, tmp_path: Path
 def test_rerun_needs_tick_inputs(tmp_path: Path) -> None:
     from bagdata import serialized
 
-    from myrmex_control.bag.writer import BagWriter
+    from myrmex_bag.writer import BagWriter
 
     with BagWriter(tmp_path / 'plain') as writer:
         writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [])

@@ -15,7 +15,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from test_bag_files import OPTIONS, write_bag
 
-from myrmex_control.bag.typesupport import type_hash
+from myrmex_bag.typesupport import type_hash
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 

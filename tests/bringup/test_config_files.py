@@ -6,15 +6,15 @@ import importlib
 
 import pytest
 
-from myrmex_control.bringup.graph import HARDWARE_CHOICES, build_graph
-from myrmex_control.bringup.launcher import load_parameters
+from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph
+from myrmex_bringup.launcher import load_parameters
 
 TABLES = {
     'sim': 'myrmex_sim.params:SIM_PARAMS',
     'imu_fusion': 'myrmex_control.fusion_params:TABLE',
     'gait_planner': 'myrmex_control.gait_params:TABLE',
     'posture_controller': 'myrmex_control.posture_params:TABLE',
-    'description_publisher': 'myrmex_control.nodes.description_publisher:PARAMS',
+    'description_publisher': 'myrmex_description.nodes.description_publisher:PARAMS',
     'servo_bridge': 'myrmex_hw.nodes.servo_bridge_node:PARAMS',
     'imu_driver': 'myrmex_hw.nodes.imu_driver_node:PARAMS',
 }

@@ -8,7 +8,7 @@ import re
 import pytest
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from myrmex_control.bringup.graph import build_graph
+from myrmex_bringup.graph import build_graph
 
 pytestmark = pytest.mark.integration
 CONTRACT = Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md'

@@ -8,16 +8,17 @@ import subprocess
 
 import pytest
 
-from myrmex_control.bringup.env import find_executable, node_env
-from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_bringup.env import find_executable, node_env
+from myrmex_bringup.graph import NodeLaunch
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ('myrmex_kinematics', 'myrmex_control', 'myrmex_hw', 'myrmex_sim')
+PACKAGES = tuple(sorted(path.parent.name for path in (REPO / 'src').glob('*/package.xml')))
 
 COMMANDS = {
     'myrmex_launch': ['--list'],
     'myrmex_bag': ['--help'],
     'experiments': ['--help'],
+    'posture_rerun': ['--help'],
     'generate_urdf': ['--check'],
     'servo_emulator': ['--help'],
     'imu_emulator': ['--help'],

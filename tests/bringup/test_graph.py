@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from myrmex_control.bringup.env import node_env
-from myrmex_control.bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
+from myrmex_bringup.env import node_env
+from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
 
 
 def test_simulated_graph_is_the_sim_then_the_control_nodes() -> None:

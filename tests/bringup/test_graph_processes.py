@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from myrmex_control.bringup.env import find_executable, node_env
-from myrmex_control.bringup.graph import build_graph
-from myrmex_control.bringup.launcher import NodeDiedError
+from myrmex_bringup.env import find_executable, node_env
+from myrmex_bringup.graph import build_graph
+from myrmex_bringup.launcher import NodeDiedError
 from support.sniffer import RtpsSniffer, is_rtps_frame
 
 pytestmark = pytest.mark.integration
@@ -76,7 +76,7 @@ def test_a_node_that_dies_is_named_with_its_exit(launch_nodes) -> None:
 
 def _launch(*args: str, domain: int, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
     """Run myrmex_launch; on a timeout, kill it and every node it started."""
-    command = [str(find_executable('myrmex_control', 'myrmex_launch')), *args]
+    command = [str(find_executable('myrmex_bringup', 'myrmex_launch')), *args]
     process = subprocess.Popen(command, env=node_env(domain), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:

@@ -16,11 +16,11 @@ from typing import Any
 
 import pytest
 
-from myrmex_control.bringup.env import find_executable
-from myrmex_control.bringup.graph import HARDWARE_CHOICES, build_graph
-from myrmex_control.bringup.launcher import load_parameters
+from myrmex_bringup.env import find_executable
+from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph
+from myrmex_bringup.launcher import load_parameters
 
-LAUNCH_DIR = Path(__file__).resolve().parents[2] / 'src' / 'myrmex_control' / 'launch'
+LAUNCH_DIR = Path(__file__).resolve().parents[2] / 'src' / 'myrmex_bringup' / 'launch'
 
 
 class _Recorded:

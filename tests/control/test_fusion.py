@@ -29,7 +29,7 @@ from myrmex_control.imu_synthetic import (
     tilt_errors_deg,
     vibration,
 )
-from myrmex_control.quaternion import (
+from myrmex_kinematics.quaternion import (
     angle_between,
     quat_from_euler,
     quat_to_matrix,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from myrmex_control.quaternion import quat_from_euler, quat_to_matrix, tilt_between
+from myrmex_kinematics.quaternion import quat_from_euler, quat_to_matrix, tilt_between
 
 G = 9.80665
 MAG_WORLD = np.array([0.0, 22e-6, -40e-6])
@@ -101,7 +101,7 @@ def test_nan_and_out_of_order_samples_are_dropped(rclpy_context, fusion):
 
 def test_invalid_start_parameters_are_refused(rclpy_context):
     from myrmex_control.nodes.fusion_node import ImuFusionNode
-    from myrmex_kinematics.params import ParameterConfigError
+    from myrmex_ros_util.params import ParameterConfigError
 
     with pytest.raises(ParameterConfigError, match=r'accel_gate_high: 0.05 must be greater'):
         ImuFusionNode(context=rclpy_context.context, parameter_overrides=[
@@ -164,7 +164,7 @@ class _FakeExecutor:
 
 def test_resilient_spin_with_a_fake_executor_drops_unconvertible_messages_only():
     # A real executor cannot be made to fail a take on demand; the fakes raise it.
-    from myrmex_kinematics.nodes.spinning import TAKE_FAILURE, spin
+    from myrmex_ros_util.spinning import TAKE_FAILURE, spin
 
     take = RuntimeError(f"{TAKE_FAILURE} '0' to Python object (#define PYBIND11_...)")
     node = _FakeNode(ticks=5)
@@ -187,7 +187,7 @@ def test_spin_returns_when_a_callback_publishes_as_the_context_shuts_down():
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64
 
-    from myrmex_kinematics.nodes.spinning import spin
+    from myrmex_ros_util.spinning import spin
 
     context = rclpy.Context()
     rclpy.init(context=context)

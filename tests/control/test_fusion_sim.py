@@ -19,8 +19,8 @@ import math
 import numpy as np
 import pytest
 
-from myrmex_control.bringup.graph import NodeLaunch, build_graph
-from myrmex_control.quaternion import angle_between, quat_to_euler, tilt_between
+from myrmex_bringup.graph import NodeLaunch, build_graph
+from myrmex_kinematics.quaternion import angle_between, quat_to_euler, tilt_between
 
 pytestmark = pytest.mark.integration
 LOG = logging.getLogger(__name__)

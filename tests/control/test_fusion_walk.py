@@ -16,8 +16,8 @@ import time
 import numpy as np
 import pytest
 
-from myrmex_control.bringup.graph import build_graph
-from myrmex_control.quaternion import tilt_between
+from myrmex_bringup.graph import build_graph
+from myrmex_kinematics.quaternion import tilt_between
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 LOG = logging.getLogger(__name__)

@@ -107,7 +107,7 @@ def test_runtime_parameters_are_checked(rclpy_context, gait):
 
 def test_invalid_start_parameters_are_refused(rclpy_context):
     from myrmex_control.nodes.gait_node import GaitPlannerNode
-    from myrmex_kinematics.params import ParameterConfigError
+    from myrmex_ros_util.params import ParameterConfigError
 
     with pytest.raises(ParameterConfigError, match=r'wave_duty_factor: .*out of range'):
         GaitPlannerNode(context=rclpy_context.context, parameter_overrides=[

@@ -8,9 +8,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from myrmex_control.bringup.env import find_executable, node_env
-from myrmex_control.bringup.graph import NodeLaunch
-from myrmex_control.quaternion import quat_from_euler, quat_to_matrix, tilt_between
+from myrmex_bringup.env import find_executable, node_env
+from myrmex_bringup.graph import NodeLaunch
+from myrmex_kinematics.quaternion import quat_from_euler, quat_to_matrix, tilt_between
 
 pytestmark = pytest.mark.integration
 

@@ -30,11 +30,10 @@ from myrmex_control.posture import (
     loop_stable,
     quat_to_roll_pitch,
     roll_pitch_to_quat,
-    support_margin,
 )
 from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_kinematics.model import load_model
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_ros_util.params import ParameterConfigError
 
 DEG = math.pi / 180.0
 MODEL = load_model()
@@ -243,13 +242,6 @@ def test_quaternion_round_trip(roll: float, pitch: float) -> None:
     r, p = quat_to_roll_pitch(*roll_pitch_to_quat(roll, pitch, 0.7))
     assert math.remainder(r - roll, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)  # +-pi alike
     assert p == pytest.approx(pitch, abs=1e-9)
-
-
-def test_support_margin_signs() -> None:
-    square = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
-    assert support_margin(square) == pytest.approx(1.0)
-    assert support_margin(square + [2.5, 0.0]) == pytest.approx(-1.5)
-    assert math.isnan(support_margin(square[:2]))
 
 
 def test_joint_names_match_the_model() -> None:

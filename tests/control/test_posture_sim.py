@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from myrmex_control.experiments.analysis import analyse, margin_series
-from myrmex_control.experiments.cli import SIM_LOCKSTEP
-from myrmex_control.experiments.nodes.driver import ExperimentDriver
-from myrmex_control.experiments.nodes.runner import graph_for
-from myrmex_control.experiments.spec import Setpoint, still, walk
+from myrmex_bringup.experiments.analysis import analyse, margin_series
+from myrmex_bringup.experiments.cli import SIM_LOCKSTEP
+from myrmex_bringup.experiments.nodes.driver import ExperimentDriver
+from myrmex_bringup.experiments.nodes.runner import graph_for
+from myrmex_bringup.experiments.spec import Setpoint, still, walk
 import myrmex_kinematics as mk
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]

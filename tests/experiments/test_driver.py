@@ -8,8 +8,8 @@ from geometry_msgs.msg import Twist
 import pytest
 from rclpy.node import Node
 
-from myrmex_control.experiments.nodes.driver import ExperimentDriver
-from myrmex_control.experiments.spec import Setpoint, still, walk
+from myrmex_bringup.experiments.nodes.driver import ExperimentDriver
+from myrmex_bringup.experiments.spec import Setpoint, still, walk
 
 pytestmark = pytest.mark.integration
 

@@ -9,16 +9,16 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from myrmex_control.experiments import cli
-from myrmex_control.experiments.analysis import analyse, rotation_from_quats
-from myrmex_control.experiments.metrics import (
+from myrmex_bringup.experiments import cli
+from myrmex_bringup.experiments.analysis import analyse, rotation_from_quats
+from myrmex_bringup.experiments.metrics import (
     fraction_inside,
     p95_abs_deg,
     settle_time,
     support_series,
 )
-from myrmex_control.experiments.record import Recording
-from myrmex_control.experiments.spec import (
+from myrmex_bringup.experiments.record import Recording
+from myrmex_bringup.experiments.spec import (
     EXPERIMENTS,
     STEP_COUNT,
     T_S,
@@ -54,7 +54,7 @@ def test_support_series_signs_and_missing_tripod() -> None:
     m = support_series(np.stack([feet] * 3), contact, cog)
     assert m[0] == pytest.approx(0.2)
     assert 0.0 < m[1] < 0.2  # tripod 1-3-5
-    assert math.isnan(m[2])
+    assert m[2] == pytest.approx(-0.2)  # two feet: minus the distance to their segment
     assert fraction_inside(m) == pytest.approx(2 / 3)
 
 

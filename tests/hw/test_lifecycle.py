@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 
-from myrmex_control.bringup import graph
+from myrmex_bringup import graph
 from myrmex_hw.emulator.servo_emulator import ServoEmulator
 from myrmex_hw.nodes.servo_bridge_node import ServoBridgeNode
 

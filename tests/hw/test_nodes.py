@@ -15,7 +15,7 @@ import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState, MagneticField
 
-from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_bringup.graph import NodeLaunch
 from myrmex_hw.calibration import JOINT_NAMES, load_calibration
 from myrmex_hw.emulator.faults import Fault
 from myrmex_hw.emulator.imu_emulator import ImuEmulator

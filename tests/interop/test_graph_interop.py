@@ -21,9 +21,9 @@ import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, MagneticField
 
-from myrmex_control.bag.qos import reliable_profile
-from myrmex_control.bag.writer import BagWriter
-from myrmex_control.bringup.graph import NodeLaunch
+from myrmex_bag.qos import reliable_profile
+from myrmex_bag.writer import BagWriter
+from myrmex_bringup.graph import NodeLaunch
 
 pytestmark = pytest.mark.integration
 
@@ -57,10 +57,10 @@ def imu_bag(path: Path, seconds: float = 150.0, rate: float = 50.0,
 def robot(bag: Path, remap_description: str = '') -> list[NodeLaunch]:
     remaps = {'robot_description': remap_description} if remap_description else {}
     return [
-        NodeLaunch('myrmex_control', 'description_publisher', 'description_publisher',
+        NodeLaunch('myrmex_description', 'description_publisher', 'description_publisher',
                    remappings=remaps),
         NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',)),
-        NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_player',
+        NodeLaunch('myrmex_bag', 'myrmex_bag', 'bag_player',
                    arguments=('play', str(bag), '--remap', '/imu/data_raw:=imu/data_raw',
                               '/imu/mag:=imu/mag', '--wait-for-subscribers', '60')),
     ]
@@ -131,7 +131,8 @@ def test_robot2_sees_its_description_under_the_remapped_name(
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
-    launch_nodes([NodeLaunch('myrmex_control', 'description_publisher', 'description_publisher',
+    launch_nodes([NodeLaunch('myrmex_description', 'description_publisher',
+                             'description_publisher',
                              remappings={'robot_description': 'urdf'})], '/robot2',
                  wait_topics=['urdf'])
     node = rclpy_context.node('late_joiner')
@@ -143,11 +144,11 @@ def test_robot2_sees_its_description_under_the_remapped_name(
 
 
 def test_description_publisher_refuses_a_missing_urdf(ros_domain: int) -> None:
-    from myrmex_control.bringup.launcher import find_executable
+    from myrmex_bringup.launcher import find_executable
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    exe = find_executable('myrmex_control', 'description_publisher', env)
+    exe = find_executable('myrmex_description', 'description_publisher', env)
     proc = subprocess.run([str(exe), '--ros-args', '-p', 'urdf_path:=/nonexistent/robot.urdf'],
                           env=env, capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 1
@@ -164,7 +165,7 @@ def test_a_sim_time_bag_drives_imu_fusion_on_its_clock(launch_nodes: Any, rclpy_
     launch_nodes([
         NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',),
                    parameters={'use_sim_time': True}),
-        NodeLaunch('myrmex_control', 'myrmex_bag', 'bag_player',
+        NodeLaunch('myrmex_bag', 'myrmex_bag', 'bag_player',
                    arguments=('play', str(bag), '--clock', '100', '--wait-for-subscribers',
                               '60')),
     ], wait_topics=['/imu/data', '/clock'])

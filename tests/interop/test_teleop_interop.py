@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from myrmex_control.bringup.graph import build_graph
+from myrmex_bringup.graph import build_graph
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_ros_util.params import ParameterConfigError
 from myrmex_sim.bus import BusSchedule, hmi_frame_time
 from myrmex_sim.errors import ScenarioError
 from myrmex_sim.imu import GRAVITY, ImuNoise, ImuSensor

@@ -14,8 +14,8 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, MagneticField
 
-from myrmex_control.bringup.graph import NodeLaunch
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_bringup.graph import NodeLaunch
+from myrmex_ros_util.params import ParameterConfigError
 from myrmex_sim.robot import JOINT_NAMES, load_robot_info
 
 pytestmark = pytest.mark.integration

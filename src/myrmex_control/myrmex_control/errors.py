@@ -1,7 +1,7 @@
 """Exception hierarchy of myrmex_control.
 
 Cores raise these for programming and input errors; configuration errors use
-:class:`myrmex_kinematics.params.ParameterConfigError`. Messages name the sensor, leg,
+:class:`myrmex_ros_util.params.ParameterConfigError`. Messages name the sensor, leg,
 joint or parameter at fault.
 """
 

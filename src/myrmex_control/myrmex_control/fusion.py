@@ -43,14 +43,15 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import FusionInputError
-from .quaternion import (
+from myrmex_kinematics.quaternion import (
     quat_from_euler,
     quat_from_matrix,
     quat_from_rotvec,
     quat_multiply,
     quat_to_matrix,
 )
+
+from .errors import FusionInputError
 
 __all__ = [
     'STANDARD_GRAVITY',

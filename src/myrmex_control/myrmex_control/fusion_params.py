@@ -7,7 +7,7 @@ import math
 from typing import Any
 
 from myrmex_control.fusion import FusionConfig
-from myrmex_kinematics.params import ParamSpec, ParamTable
+from myrmex_ros_util.params import ParamSpec, ParamTable
 
 __all__ = ['TABLE', 'config_from_params']
 

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, TOUCHDOWN_REFERENCES, GaitConfig
-from myrmex_kinematics.params import ParamSpec, ParamTable
+from myrmex_ros_util.params import ParamSpec, ParamTable
 
 #: What starts a tick of the gait_planner node.
 TICK_SOURCES = ('timer', 'joint_states')

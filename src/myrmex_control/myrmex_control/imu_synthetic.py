@@ -17,15 +17,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import FusionInputError
-from .fusion import MahonyFilter
-from .quaternion import (
+from myrmex_kinematics.quaternion import (
     quat_conjugate,
     quat_from_euler,
     quat_multiply,
     quat_to_matrix,
     tilt_between,
 )
+
+from .errors import FusionInputError
+from .fusion import MahonyFilter
 
 __all__ = [
     'G',

@@ -62,7 +62,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myrmex_control import _kin
-from myrmex_control.quaternion import quat_from_euler, quat_to_euler
+from myrmex_kinematics import stability_margin
+from myrmex_kinematics.quaternion import quat_from_euler, quat_to_euler
 
 __all__ = [
     'INPUT_KEYS',
@@ -83,7 +84,6 @@ __all__ = [
     'loop_stable',
     'quat_to_roll_pitch',
     'roll_pitch_to_quat',
-    'support_margin',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -321,44 +321,6 @@ def euler_rates_to_body(roll: float, pitch: float, droll: float, dpitch: float,
     cp, sp = math.cos(pitch), math.sin(pitch)
     return np.array([droll - dyaw * sp, dpitch * cr + dyaw * sr * cp,
                      -dpitch * sr + dyaw * cr * cp])
-
-
-def support_margin(points_xy: FloatArray) -> float:
-    """Signed distance (m) from the origin to the convex hull of ``points_xy`` (N, 2).
-
-    Positive inside (the stability margin S_M of Section IV-C with the CoG projection at the
-    origin), negative outside; NaN for fewer than three points or a degenerate hull.
-    """
-    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-    if len(pts) < 3:
-        return math.nan
-    # Andrew's monotone chain, counter-clockwise.
-    order = np.lexsort((pts[:, 1], pts[:, 0]))
-    p = [tuple(pts[i]) for i in order]
-
-    def cross(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, ...]] = []
-    for pt in p:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
-            lower.pop()
-        lower.append(pt)
-    upper: list[tuple[float, ...]] = []
-    for pt in reversed(p):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
-            upper.pop()
-        upper.append(pt)
-    hull = lower[:-1] + upper[:-1]
-    if len(hull) < 3:
-        return math.nan
-    dists = []
-    for a, b in zip(hull, hull[1:] + hull[:1], strict=True):
-        ex, ey = b[0] - a[0], b[1] - a[1]
-        length = math.hypot(ex, ey)
-        # Signed distance of the origin to the edge line, positive on the inner (left) side.
-        dists.append(((ex * (0.0 - a[1])) - (ey * (0.0 - a[0]))) / length)
-    return float(min(dists))
 
 
 def loop_stable(gain: float, period: float, gain_reference_period: float,
@@ -619,5 +581,6 @@ class PostureCore:
         """Stability margin (m) and body height (m) of joint angles q with this stance set."""
         if int(np.count_nonzero(stance)) == 0:
             return math.nan, math.nan
-        p = self.feet(q)[stance] @ _rot_level(roll, pitch).T
-        return support_margin(p[:, :2]), float(-np.mean(p[:, 2]))
+        p = self.feet(q) @ _rot_level(roll, pitch).T
+        margin = stability_margin(p, stance, np.zeros(3)).s_m
+        return float(margin), float(-np.mean(p[stance, 2]))

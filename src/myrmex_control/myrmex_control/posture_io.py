@@ -1,6 +1,6 @@
 """Posture-controller inputs from ROS messages, shared by the node and the bag re-run.
 
-The node's callbacks and ``myrmex_bag rerun`` turn the same messages into the same core
+The node's callbacks and ``posture_rerun`` turn the same messages into the same core
 inputs through these functions, so a re-run reproduces a live tick exactly. The messages
 are taken by duck typing (any object with the fields of the standard message), so this
 module imports no ROS package.

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from myrmex_control.posture import WBK_FORMS, PostureConfig
-from myrmex_kinematics.params import ParamSpec, ParamTable
+from myrmex_ros_util.params import ParamSpec, ParamTable
 
 __all__ = ['TABLE', 'config_from_params']
 

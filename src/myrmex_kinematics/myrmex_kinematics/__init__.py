@@ -59,7 +59,6 @@ from .leg import (
     ik_nearest,
     jacobian,
     jacobian_determinant,
-    warm_up,
 )
 from .model import (
     JOINT_NAMES,
@@ -83,6 +82,7 @@ from .wholebody import (
     stance_joint_rates,
     stance_joint_rates_reference,
     stance_step,
+    warm_up,
 )
 
 __all__ = [

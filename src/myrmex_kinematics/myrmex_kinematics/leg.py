@@ -74,7 +74,6 @@ __all__ = [
     'ik_nearest',
     'jacobian',
     'jacobian_determinant',
-    'warm_up',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -104,22 +103,6 @@ def _fast() -> ModuleType | None:
 def fast_path_available() -> bool:
     """True when the compiled kernels are in use (numba importable and not disabled)."""
     return _fast() is not None
-
-
-def warm_up(model: HexapodModel) -> bool:
-    """Load (or compile) every kernel now, so the first control tick does not pay for it.
-
-    Takes about 0.4 s with a warm cache (numba import), several seconds on the first run
-    after a source change. Returns :func:`fast_path_available`.
-    """
-    from .wholebody import stance_joint_rates
-
-    q = np.array(model.q_stand)
-    p = fk(model, q)
-    jacobian(model, q)
-    ik(model, p)
-    stance_joint_rates(model, q, np.ones(6, dtype=bool), np.zeros(3), np.zeros(3))
-    return fast_path_available()
 
 
 def _flat(arr: FloatArray) -> tuple[FloatArray, tuple[int, ...]]:

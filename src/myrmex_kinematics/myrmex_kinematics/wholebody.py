@@ -26,13 +26,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import ShapeError
 from .frames import rotation_from_paper_angles, skew
-from .leg import _fast, ik
+from .leg import _fast, fast_path_available, fk, ik, jacobian
 from .reference import IKResult, fk_reference, jacobian_reference, legs_array
 
 if TYPE_CHECKING:
     from .model import HexapodModel
 
 __all__ = [
+    'warm_up',
     'body_pose_ik',
     'paper_joint_rates',
     'stance_joint_rates',
@@ -220,3 +221,17 @@ def body_pose_ik(
     qs = legs_array(q_swing, 'q_swing')
     q = np.where(mask[:, None], res.q, qs)
     return IKResult(q=q, code=np.where(mask, res.code, 0).astype(np.int8))
+
+
+def warm_up(model: HexapodModel) -> bool:
+    """Load (or compile) every kernel now, so the first control tick does not pay for it.
+
+    Takes about 0.4 s with a warm cache (numba import), several seconds on the first run
+    after a source change. Returns :func:`fast_path_available`.
+    """
+    q = np.array(model.q_stand)
+    p = fk(model, q)
+    jacobian(model, q)
+    ik(model, p)
+    stance_joint_rates(model, q, np.ones(6, dtype=bool), np.zeros(3), np.zeros(3))
+    return fast_path_available()

@@ -7,7 +7,7 @@ import dataclasses
 import math
 from typing import Any
 
-from myrmex_kinematics.params import ParamSpec, ParamTable
+from myrmex_ros_util.params import ParamSpec, ParamTable
 from myrmex_sim.imu import ImuNoise
 from myrmex_sim.scenarios import SCENARIOS, ScenarioOptions
 from myrmex_sim.sim import MAG_FIELD_WORLD, NS_PER_S, SimConfig

@@ -30,9 +30,9 @@ from std_msgs.msg import Header
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter, orientation_covariance
 from myrmex_control.fusion_params import TABLE, config_from_params
-from myrmex_control.quaternion import quat_to_euler
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_kinematics.quaternion import quat_to_euler
+from myrmex_ros_util.params import ParameterConfigError
+from myrmex_ros_util.spinning import run_node
 
 NOMINAL_DT = 0.01  # s, the IMU board's 100 Hz; used only for the very first sample
 SENSOR_DEPTH = 200  # samples kept for the callback: 2 s at 100 Hz

@@ -35,8 +35,8 @@ from std_msgs.msg import Header
 from myrmex_control.errors import GaitError
 from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_ros_util.params import ParameterConfigError
+from myrmex_ros_util.spinning import run_node
 
 #: History depth of the joint_states subscription (samples).
 JOINT_STATES_DEPTH = 100

@@ -44,8 +44,8 @@ from myrmex_control.posture import (
     PostureState,
 )
 from myrmex_control.posture_params import TABLE, config_from_params
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_ros_util.params import ParameterConfigError
+from myrmex_ros_util.spinning import run_node
 
 #: History of the ``imu/data`` subscription (sensor-data profile otherwise): 1 s at 200 Hz,
 #: so that a descheduled process handles every sample late instead of dropping ticks.

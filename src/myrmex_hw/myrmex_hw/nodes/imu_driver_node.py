@@ -22,8 +22,8 @@ from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
 from myrmex_hw.imu_clock import BoardClock
 from myrmex_hw.imu_protocol import FrameReader, ImuSample
 from myrmex_hw.transport import SerialTransport
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.spinning import run_node
 
 __all__ = ['PARAMS', 'ImuDriverNode', 'main']
 

@@ -26,8 +26,8 @@ from myrmex_hw.bus import MockServoBus, SerialDynamixelBus, SerialHmiBus, ServoB
 from myrmex_hw.calibration import ServoCalibration, load_calibration
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.transport import SerialTransport
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.spinning import run_node
 
 __all__ = ['PARAMS', 'ServoBridgeNode', 'main']
 

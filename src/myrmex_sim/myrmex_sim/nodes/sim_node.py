@@ -27,8 +27,8 @@ from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, MagneticField
 
-from myrmex_kinematics.nodes.spinning import run_node
-from myrmex_kinematics.params import ParameterConfigError
+from myrmex_ros_util.params import ParameterConfigError
+from myrmex_ros_util.spinning import run_node
 from myrmex_sim.errors import CommandError, SimError
 from myrmex_sim.lockstep import LockstepGate
 from myrmex_sim.nodes.cdr import SerializedMessage

@@ -1,0 +1,1 @@
+"""The rclpy nodes of the bag toolkit: the recorder and the player."""

@@ -1,0 +1,121 @@
+"""Run one experiment run: the graph as processes (the lead's Launcher), the driver in-process.
+
+Sim time advances in lockstep with the controller, so results do not depend on the speed of
+the machine; progress (sim time, wall time, real-time factor) is printed while it runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+import time
+from typing import IO, Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.utilities import try_shutdown
+
+from myrmex_bringup.experiments.nodes.driver import ExperimentDriver
+from myrmex_bringup.experiments.record import Recording
+from myrmex_bringup.experiments.spec import Setpoint
+from myrmex_bringup.graph import NodeLaunch, build_graph
+from myrmex_bringup.launcher import Launcher
+
+__all__ = ['RunResult', 'run_graph']
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the recording, wall seconds, and the launcher's exit codes."""
+
+    recording: Recording
+    wall: float
+    sim_time: float
+    exit_codes: Mapping[str, int]
+
+
+def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Mapping[str, Any]],
+              gait: bool, namespace: str, bag_dir: Path | None,
+              truth_attitude: bool = False) -> list[NodeLaunch]:
+    """The processes of one run; ``truth_attitude``: posture_controller reads the true one."""
+    merged: dict[str, dict[str, Any]] = {k: dict(v) for k, v in overrides.items()}
+    merged.setdefault('sim', {}).update(sim)
+    # In lockstep a tick may wait for its inputs (sim time stands still meanwhile).
+    merged.setdefault('posture_controller', {}).setdefault('wait_for_inputs', 0.5)
+    # and the planner ticks on the sim's samples, which come in bursts after each stop.
+    merged.setdefault('gait_planner', {}).setdefault('tick_source', 'joint_states')
+    nodes = build_graph('sim', namespace, scenario, overrides=merged)
+    nodes = [n for n in nodes if n.name != 'description_publisher']
+    if not gait:
+        nodes = [n for n in nodes if n.name != 'gait_planner']
+    if truth_attitude:
+        nodes = [replace(n, remappings={**n.remappings, 'imu/data': 'diagnostic/truth_imu'})
+                 if n.name == 'posture_controller' else n for n in nodes]
+    if bag_dir is not None:
+        nodes.append(NodeLaunch('myrmex_bag', 'myrmex_bag', 'bag_recorder',
+                                arguments=('record', '--all', '-o', str(bag_dir)), ros=False))
+    return nodes
+
+
+def run_graph(
+    nodes: list[NodeLaunch],
+    schedule: Callable[[float], Setpoint],
+    duration: float,
+    namespace: str = '',
+    domain_id: int | None = None,
+    log: IO[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+    wall_timeout: float = 600.0,
+    truth_imu: bool = False,
+) -> RunResult:
+    """Start ``nodes``, drive them with ``schedule`` for ``duration`` sim seconds, stop them.
+
+    Raises:
+        RuntimeError: a process died, or sim time stopped advancing for 30 wall seconds.
+    """
+    start = time.monotonic()
+    launcher = Launcher(nodes, namespace, domain_id, output=log)
+    context = Context()
+    rclpy.init(context=context, domain_id=launcher.domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    driver = None
+    codes: Mapping[str, int] = {}
+    try:
+        launcher.start()
+        driver = ExperimentDriver(
+            schedule, truth_imu=truth_imu, context=context, namespace=namespace,
+            parameter_overrides=[Parameter('use_sim_time', value=True)])
+        executor.add_node(driver)
+        last_report = time.monotonic()
+        last_progress = (time.monotonic(), 0.0)
+        while driver.t0 is None or driver.elapsed() < duration:
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now - last_report > 1.0:
+                launcher.check()
+                last_report = now
+                sim_t = driver.elapsed()
+                if sim_t > last_progress[1]:
+                    last_progress = (now, sim_t)
+                elif now - last_progress[0] > 30.0:
+                    msg = f'sim time stuck at {sim_t:.2f} s for 30 s'
+                    raise RuntimeError(msg)
+                if progress is not None:
+                    wall = now - start
+                    progress(f'sim {sim_t:6.1f}/{duration:.1f} s  wall {wall:6.1f} s')
+            if now - start > wall_timeout:
+                msg = f'wall-clock limit of {wall_timeout:.0f} s reached'
+                raise RuntimeError(msg)
+        sim_time = driver.elapsed()
+    finally:
+        codes = launcher.stop()
+        if driver is not None:
+            executor.remove_node(driver)
+            driver.destroy_node()
+        executor.shutdown()
+        try_shutdown(context=context)
+    assert driver is not None
+    return RunResult(driver.rec, time.monotonic() - start, sim_time, codes)

@@ -1,0 +1,150 @@
+"""The ``myrmex_launch`` command: parse the command line, build the graph, run it or the demo.
+
+The process handling is :class:`myrmex_bringup.launcher.Launcher`; this module is only the
+command line on top of it and of the experiments (``myrmex_launch demo``).
+
+Usage::
+
+    myrmex_launch                        # the simulated robot (hardware sim)
+    myrmex_launch --hardware emulated    # real drivers on emulated serial buses
+    myrmex_launch --scenario table2_A --duration 30 posture_controller:k_pitch:=0.3
+    myrmex_launch demo                   # the demo job of 'make demo'
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from pathlib import Path
+import signal
+import sys
+from types import FrameType
+from typing import Any
+
+from myrmex_bringup.graph import (
+    HARDWARE_CHOICES,
+    NodeLaunch,
+    build_graph,
+    graph_summary,
+    parse_override,
+)
+from myrmex_bringup.launcher import (
+    JOBS,
+    Launcher,
+    LaunchError,
+    NodeDiedError,
+    describe_returncode,
+)
+
+
+def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog='myrmex_launch',
+        description='Start the Myrmex graph without ros2 launch: each node its own process.',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('words', nargs='*', metavar='[graph|demo] node:param:=value',
+                        help="the job: 'graph' (default) runs the graph until stopped, 'demo' "
+                             'runs the demo of make demo; then parameter overrides, values '
+                             'in YAML')
+    parser.add_argument('--hardware', default='sim', choices=HARDWARE_CHOICES)
+    parser.add_argument('--scenario', default=None, help='simulator scenario')
+    parser.add_argument('--namespace', default='', help='namespace of every node')
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='stop after this many seconds (default: run until Ctrl-C)')
+    parser.add_argument('--record', default=None, metavar='DIR',
+                        help='record every topic into a bag at DIR')
+    parser.add_argument('--no-control', action='store_true', help='hardware nodes only')
+    parser.add_argument('--list', action='store_true', help='print the graph and exit')
+    args = parser.parse_args(argv)
+    words = list(args.words)
+    args.job = words.pop(0) if words and words[0] in JOBS else 'graph'
+    args.overrides = words
+    return args
+
+
+def _install_signal_handlers() -> Callable[[], None]:
+    def raise_interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, raise_interrupt)
+
+    def restore() -> None:
+        signal.signal(signal.SIGTERM, previous)
+
+    return restore
+
+
+def _demo(namespace: str, output: Path = Path('output')) -> int:
+    """Run the demo experiment, then list what it wrote."""
+    from myrmex_bringup.experiments.cli import main as experiments_main
+
+    status = int(experiments_main(['demo', '--output', str(output),
+                                   *(['--namespace', namespace] if namespace else [])]) or 0)
+    folder = output / 'demo'
+    if folder.is_dir():
+        sys.stdout.write(f'wrote {folder.resolve()}:\n')
+        for path in sorted(folder.iterdir()):
+            if path.is_dir():
+                size = sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
+                sys.stdout.write(f'  {path.name}/  (bag, {size / 1e6:.1f} MB; open with '
+                                 f'myrmex_bag info {path})\n')
+            else:
+                sys.stdout.write(f'  {path.name}\n')
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``myrmex_launch``; returns the process exit code."""
+    args = _parse_args(argv)
+    if args.job == 'demo':
+        return _demo(args.namespace)
+    overrides: dict[str, dict[str, Any]] = {}
+    try:
+        for text in args.overrides:
+            node, param, value = parse_override(text)
+            overrides.setdefault(node, {})[param] = value
+        nodes = build_graph(args.hardware, args.namespace, args.scenario, overrides=overrides,
+                            control=not args.no_control)
+    except ValueError as exc:
+        sys.stderr.write(f'myrmex_launch: {exc}\n')
+        return 2
+    if args.record:
+        # First, so that the bag holds the graph's start-up too.
+        namespace = args.namespace.strip('/')
+        ros_args = ('--ros-args', '-r', f'__ns:=/{namespace}') if namespace else ()
+        nodes.insert(0, NodeLaunch('myrmex_bag', 'myrmex_bag', 'bag_recorder',
+                                   arguments=('record', '--all', '-o', args.record, *ros_args),
+                                   ros=False))
+    if args.list:
+        sys.stdout.write(graph_summary(nodes) + '\n')
+        return 0
+    restore = _install_signal_handlers()
+    launcher = Launcher(nodes, args.namespace, args.domain_id)
+    launcher.emit('launch', f'ROS_DOMAIN_ID={launcher.domain_id} '
+                  f'ROS_AUTOMATIC_DISCOVERY_RANGE={launcher.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}'
+                  f' hardware={args.hardware}')
+    status = 0
+    try:
+        launcher.start()
+        launcher.wait(args.duration)
+    except KeyboardInterrupt:
+        launcher.emit('launch', 'interrupted; stopping the graph')
+    except NodeDiedError as exc:
+        launcher.emit('launch', f'{exc}; stopping the graph')
+        status = 1
+    except LaunchError as exc:
+        launcher.emit('launch', f'failed to start: {exc}')
+        status = 1
+    finally:
+        codes = launcher.stop()
+        restore()
+    if codes:
+        launcher.emit('launch', 'stopped: ' + ', '.join(
+            f'{name} {describe_returncode(code)}' for name, code in codes.items()))
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The robot description of Myrmex on ROS topics (``robot_description``)."""
