@@ -121,8 +121,8 @@ def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
     assert not rerun_bag(controller_bag, overrides={'k_roll': 0.3}).passed
     assert not rerun_bag(controller_bag, overrides={'k_pitch': 0.25}).passed
 
-    cli = subprocess.run([str(find_executable('myrmex_bag', 'myrmex_bag', os.environ)),
-                          'rerun', str(controller_bag)], capture_output=True, text=True,
+    cli = subprocess.run([str(find_executable('myrmex_control', 'posture_rerun', os.environ)),
+                          str(controller_bag)], capture_output=True, text=True,
                          timeout=120, check=False)
     assert cli.returncode == 0, cli.stdout + cli.stderr
     assert cli.stdout.strip().endswith('PASS')

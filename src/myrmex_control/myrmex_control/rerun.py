@@ -325,8 +325,8 @@ def _seed(command: Any, swing: Any) -> PostureState:
                         swing_mask=mask)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``posture_rerun``: 0 if every compared tick matched, 3 if not, 2 on error."""
+def parser() -> argparse.ArgumentParser:
+    """The command line of ``posture_rerun``."""
     parser = argparse.ArgumentParser(
         prog='posture_rerun',
         description='Re-run the posture controller core over a bag offline and compare with '
@@ -337,7 +337,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--max-unverified', type=float, default=0.0,
                         help='fraction of recorded commands that may go unchecked because the '
                              'bag lacks an input they used (default 0)')
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``posture_rerun``: 0 if every compared tick matched, 3 if not, 2 on error."""
+    args = parser().parse_args(argv)
     try:
         report = rerun_bag(args.bag, tolerance=args.tolerance, namespace=args.namespace,
                            max_unverified=args.max_unverified)
