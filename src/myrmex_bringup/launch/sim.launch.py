@@ -1,4 +1,4 @@
-"""The simulator alone: ``ros2 launch myrmex_bringup sim.launch.py scenario:=terrain_a``.
+"""The simulator alone: ``ros2 launch myrmex_bringup sim.launch.py scenario:=table2_A``.
 
 Same arguments as ``myrmex.launch.py``, with ``control:=false`` by
 default; pass ``control:=true`` for the whole simulated robot.
