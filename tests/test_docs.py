@@ -39,6 +39,7 @@ PARAM_TABLES = {
     'servo_bridge': 'myrmex_hw.nodes.servo_bridge_node:PARAMS',
     'imu_driver': 'myrmex_hw.nodes.imu_driver_node:PARAMS',
 }
+ROS_PARAMETERS = ('use_sim_time',)
 MENTION = 'mention: '  # an inline code span: required arguments may be left out
 PLACEHOLDER = re.compile(r'^(<.*>|[A-Z][A-Z0-9_]*|\.\.\.|…|X|N)$')
 
@@ -128,6 +129,9 @@ def _check_override(text: str) -> None:
     node, _, rest = text.partition(':')
     param, _, value = rest.partition(':=')
     assert node in PARAM_TABLES, f'{node!r} is not a node of the graph'
+    if param in ROS_PARAMETERS:  # declared by rclpy itself on every node
+        assert yaml.safe_load(value) in (True, False), f'{param} takes true or false'
+        return
     table = param_table(node)
     assert param in {s.name for s in table}, f'{node} has no parameter {param!r}'
     if not _is_placeholder(value):
