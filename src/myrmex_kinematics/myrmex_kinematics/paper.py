@@ -9,7 +9,7 @@ Three angle conventions meet here:
 * ``q`` -- the library's (femur/tibia positive = foot down, every leg);
 * ``q_dh`` -- the standard DH chain of Table 4: ``q_dh = dh_sign * q`` on femur and tibia;
 * ``q_43`` -- the angles for which eqs. (41)-(43) and (44)-(53) hold: ``q_43 = -q_dh``.
-  Eq. (43) has the opposite femur/tibia sign to Table 4 composed as DH (DESIGN.md erratum),
+  Eq. (43) has the opposite femur/tibia sign to Table 4 composed as DH (an erratum),
   while the orientation (31)-(40) agrees with the DH chain (it is written in ``q_dh``).
 """
 

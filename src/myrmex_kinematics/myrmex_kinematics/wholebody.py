@@ -4,7 +4,7 @@ A stance foot is fixed in the world. With the body moving at linear velocity v a
 velocity w (both of base_link relative to the world, expressed in base_link), a foot at
 p_i (base_link) moves in base_link at
 
-    exact:  p_i' = -(v + w x p_i)                      (DESIGN.md erratum of (15)-(22))
+    exact:  p_i' = -(v + w x p_i)                      (erratum of (15)-(22))
     paper:  p_i' = -(v + w x p_hip_i)                  (eq. (15): rotation about the hip)
 
 and the stance joints must turn at q_i' = J_i^-1 p_i' (eq. (22) per leg; J_b of (54) is

@@ -3,8 +3,7 @@
 Myrmex drives its 18 HSR-5990TG servos on one half-duplex line at 19200 baud, 8N2. One
 HMI transaction is a 7-byte frame (header, command, two parameters, checksum, and two
 reply slots the servo fills in), 7 × 11 bits / 19200 baud = 4.01 ms, and a pass over all
-18 servos takes 72.2 ms: the paper's "72 ms for complete actuation" (Section III; the
-arithmetic is in ``shared/reference/servo-and-imu-protocols.md`` §0).
+18 servos takes 72.2 ms: the paper's "72 ms for complete actuation" (Section III).
 
 :class:`BusSchedule` says which servo's frame completes when: at the end of frame ``n``
 servo ``n mod 18`` takes its latest commanded position and reports its position, so a

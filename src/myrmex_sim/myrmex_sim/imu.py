@@ -2,8 +2,7 @@
 
 Each reading is ``quantise(saturate(truth + bias + white noise))`` per axis, with the bias
 drawn once per run from the seed. White-noise standard deviations follow from the
-datasheets' noise densities and the sensor bandwidth (figures and sources in
-``shared/reference/servo-and-imu-protocols.md`` §5):
+datasheets' noise densities and the sensor bandwidth:
 
 ADXL345 (Analog Devices, Rev E), full resolution
     noise density 290 µg/√Hz (x, y) and 430 µg/√Hz (z); bandwidth = ODR / 2;

@@ -12,8 +12,8 @@ sent while they move. An explicit PD torque loop was
 tried and rejected: the light tibia (46 g) and the stall torque make it chatter in
 contact at 400 Hz.
 
-Datasheet figures (Hitec, "HSR Serial Communication / Hitec Robot Servos", 2007-09-23,
-as collected in ``shared/reference/servo-and-imu-protocols.md`` §1.1):
+Datasheet figures (Hitec, "HSR Serial Communication / Hitec Robot Servos", 2007-09-23;
+``myrmex_hw``'s ``docs/protocols.md``):
 
 =========  ===============  =====================
 supply     stall torque     no-load speed
