@@ -76,30 +76,36 @@ def _install_signal_handlers() -> Callable[[], None]:
     return restore
 
 
-def _demo(namespace: str, output: Path = Path('output')) -> int:
-    """Run the demo experiment, then list what it wrote."""
+# What ``myrmex_launch demo`` takes; every other option is the graph's and is refused.
+_DEMO_OPTIONS = ('namespace', 'domain_id')
+
+
+def _demo(args: argparse.Namespace, output: Path = Path('output')) -> int:
+    """Run the demo experiment (it prints what it wrote); refuse the graph's options."""
+    defaults = vars(_parse_args([]))
+    given = [name for name, value in vars(args).items()
+             if name not in (*_DEMO_OPTIONS, 'job', 'words') and value != defaults.get(name)]
+    if given:
+        flags = ', '.join('overrides' if n == 'overrides' else '--' + n.replace('_', '-')
+                          for n in given)
+        sys.stderr.write(f'myrmex_launch demo: {flags}: not options of the demo (the simulated '
+                         'robot over terrain A, as make demo runs it; it takes --namespace and '
+                         '--domain-id only). Run the graph with them instead: myrmex_launch '
+                         '--hardware ... --duration ...\n')
+        return 2
     from myrmex_bringup.experiments.cli import main as experiments_main
 
-    status = int(experiments_main(['demo', '--output', str(output),
-                                   *(['--namespace', namespace] if namespace else [])]) or 0)
-    folder = output / 'demo'
-    if folder.is_dir():
-        sys.stdout.write(f'wrote {folder.resolve()}:\n')
-        for path in sorted(folder.iterdir()):
-            if path.is_dir():
-                size = sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
-                sys.stdout.write(f'  {path.name}/  (bag, {size / 1e6:.1f} MB; open with '
-                                 f'myrmex_bag info {path})\n')
-            else:
-                sys.stdout.write(f'  {path.name}\n')
-    return status
+    return int(experiments_main(
+        ['demo', '--output', str(output),
+         *(['--namespace', args.namespace] if args.namespace else []),
+         *(['--domain-id', str(args.domain_id)] if args.domain_id is not None else [])]) or 0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``myrmex_launch``; returns the process exit code."""
     args = _parse_args(argv)
     if args.job == 'demo':
-        return _demo(args.namespace)
+        return _demo(args)
     overrides: dict[str, dict[str, Any]] = {}
     try:
         for text in args.overrides:

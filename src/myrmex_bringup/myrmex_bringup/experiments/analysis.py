@@ -77,15 +77,38 @@ def margin_series(rec: Recording, feet_fn: FeetFn) -> tuple[FloatArray, FloatArr
     return t, margins
 
 
+def _walk_window(rec: Recording, t0: float, extent: Sequence[float] | None) -> NDArray[np.bool_]:
+    """Per ground-truth sample: inside the walking metrics' window."""
+    t, _, _ = attitude_series(rec, t0)
+    _, gt = rec.series('gt')
+    sel = t >= 0.0
+    if extent is not None and len(gt):
+        # Over the patch: from the front feet reaching it to the body centre leaving it.
+        sel &= (gt[:, 0] >= extent[0] - FRONT_FOOT_X) & (gt[:, 0] <= extent[1])
+    return sel
+
+
+def metric_windows(kind: str, rec: Recording, t0: float,
+                   params: Mapping[str, Any]) -> list[tuple[float, float]]:
+    """The spans of time (s from ``t0``) the experiment's metrics are computed over."""
+    if kind == 'walk':
+        t, _, _ = attitude_series(rec, t0)
+        sel = _walk_window(rec, t0, params.get('extent'))
+        return [(float(t[sel][0]), float(t[sel][-1]))] if np.any(sel) else []
+    if kind in ('platform', 'blocks'):
+        return [(float(s), float(s) + 1.99) for s in params.get('stops', ())]
+    if kind == 'trajectory':
+        t_ref, _ = rec.series('ref')
+        return [(0.0, float(t_ref[-1]) - t0)] if len(t_ref) else []
+    return []
+
+
 def _walk_metrics(rec: Recording, t0: float, feet_fn: FeetFn | None,
                   extent: Sequence[float] | None) -> dict[str, float]:
     """Attitude over the samples with the body above the terrain patch (all after t0 if none)."""
     t, roll, pitch = attitude_series(rec, t0)
     _, gt = rec.series('gt')
-    sel = t >= 0.0
-    if extent is not None:
-        # Over the patch: from the front feet reaching it to the body centre leaving it.
-        sel &= (gt[:, 0] >= extent[0] - FRONT_FOOT_X) & (gt[:, 0] <= extent[1])
+    sel = _walk_window(rec, t0, extent)
     out = {
         'pitch_p95_deg': p95_abs_deg(pitch[sel]),
         'roll_p95_deg': p95_abs_deg(roll[sel]),
@@ -239,4 +262,4 @@ def analyse(kind: str, recordings: Mapping[str, Recording], t0: Mapping[str, flo
     return out
 
 
-__all__ += ['margin_series', 'yaw_series', 'DEG']
+__all__ += ['margin_series', 'metric_windows', 'yaw_series', 'DEG']

@@ -9,27 +9,37 @@ Usage::
 
 Each experiment starts the graph (the simulator in lockstep mode and the control nodes, each
 its own process, through :class:`myrmex_bringup.launcher.Launcher`), drives it with
-the experiment's references from an in-process driver node, and writes under
-``output/<name>/``: the bag (``bag/``, all topics, by ``myrmex_bag record``), the driver's
+the experiment's references from an in-process driver node, and writes into a folder of its
+own, ``output/<name>/<YYYYmmdd-HHMMSS>/`` (``output/<name>/latest`` points at the last
+complete one): the bag (``bag_<run>/``, all topics, by ``myrmex_bag record``), the driver's
 recording (``<run>.npz``), the plot (``<name>.png``), the metrics (``metrics.json``) and the
-graph's log (``<run>.log``). It prints its progress and one metrics line.
+graph's log (``<run>.log``). It prints its progress, each metric beside the paper's value
+with a verdict, and the files it wrote. A run that fails or is interrupted says so, leaves
+``INCOMPLETE.txt`` in its folder and exits non-zero (1, or 130 for Ctrl-C / SIGTERM).
+
+Without ``--domain-id`` or ``ROS_DOMAIN_ID``, each command holds a free domain ID (a lock
+file, as the tests do), so that two experiments at once never hear each other.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
+import contextlib
 from dataclasses import replace
 import json
 import math
+import os
 from pathlib import Path
-import shutil
+import signal
 import sys
 import time
+from types import FrameType
 from typing import Any
 
 from myrmex_bringup.experiments.analysis import analyse
 from myrmex_bringup.experiments.spec import EXPERIMENTS, WALK_SPEED, Experiment, Run, Setpoint
+from myrmex_bringup.experiments.targets import judge, metrics_table
 
 __all__ = ['main', 'run_experiment']
 
@@ -39,9 +49,39 @@ __all__ = ['main', 'run_experiment']
 SIM_LOCKSTEP = {'lockstep': True, 'real_time': True, 'real_time_factor': 1.0}
 
 
+LATEST = 'latest'
+INCOMPLETE = 'INCOMPLETE.txt'
+
+
 def _out(text: str) -> None:
     sys.stdout.write(text + '\n')
     sys.stdout.flush()
+
+
+def new_run_folder(output: Path, name: str) -> Path:
+    """A new, empty ``output/<name>/<YYYYmmdd-HHMMSS>[-k]/`` (never one another run uses)."""
+    base = output / name
+    base.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime('%Y%m%d-%H%M%S')
+    for k in range(1000):
+        folder = base / (stamp if k == 0 else f'{stamp}-{k}')
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        return folder
+    msg = f'no free run folder under {base}'
+    raise OSError(msg)
+
+
+def point_latest(folder: Path) -> None:
+    """Make ``<folder's parent>/latest`` point at ``folder`` (replaced atomically)."""
+    link = folder.parent / LATEST
+    tmp = folder.parent / f'.{LATEST}-{os.getpid()}'
+    with contextlib.suppress(FileNotFoundError):
+        tmp.unlink()
+    tmp.symlink_to(folder.name)
+    os.replace(tmp, link)
 
 
 def _feet_fn() -> Any:
@@ -144,17 +184,25 @@ def _walk_start(exp: Experiment, run: Run, rec: Any) -> float:
     return 0.0
 
 
-def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespace: str,
+def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace: str,
                    bag: bool, period: float | None, analyse_only: bool = False,
-                   truth_attitude: bool = False) -> dict[str, Any]:
-    """Run every run of ``exp``, write its outputs, and return its metrics."""
+                   truth_attitude: bool = False,
+                   max_duration: float | None = None) -> dict[str, Any]:
+    """Run every run of ``exp`` into the folder ``out``; return its summary.
+
+    The summary has the metrics, the runs' timing and ``files``: the names of the files and
+    folders of ``out`` this call wrote. ``analyse_only`` reads the recordings already in
+    ``out``; ``max_duration`` caps each run's sim time after its settle time (s).
+    """
     from myrmex_bringup.experiments.nodes.runner import graph_for, run_graph
     from myrmex_bringup.experiments.plots import plot_experiment
     from myrmex_bringup.experiments.record import Recording
 
-    out = output / exp.name
-    out.mkdir(parents=True, exist_ok=True)
+    files: list[str] = []
     plan, params = plan_experiment(exp)
+    if max_duration is not None:
+        plan = [(run, min(duration, max_duration), schedule)
+                for run, duration, schedule in plan]
     recordings: dict[str, Recording] = {}
     t0: dict[str, float] = {}
     runs_info: dict[str, Any] = {}
@@ -170,8 +218,6 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         ctl_period = float(overrides.get('posture_controller', {}).get('period', 0.075))
         sim = {**SIM_LOCKSTEP, 'lockstep_period': ctl_period, **run.sim}
         bag_dir = out / f'bag_{run.label}' if bag else None
-        if bag_dir is not None and bag_dir.exists():
-            shutil.rmtree(bag_dir)
         nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir,
                           truth_attitude)
         total = run.settle + duration
@@ -181,11 +227,15 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         def progress(text: str, tag: str = tag) -> None:
             _out(f'{tag} {text}')
 
+        files.append(f'{run.label}.log')
+        if bag_dir is not None:
+            files.append(bag_dir.name)
         with (out / f'{run.label}.log').open('w') as log:
             result = run_graph(nodes, schedule, total, namespace, domain_id, log,
                                progress=progress, truth_imu=truth_attitude)
         rec = result.recording
         rec.save(out / f'{run.label}.npz')
+        files.append(f'{run.label}.npz')
         recordings[run.label] = rec
         t0[run.label] = _walk_start(exp, run, rec)
         runs_info[run.label] = {'wall_s': round(result.wall, 1),
@@ -206,37 +256,25 @@ def run_experiment(exp: Experiment, output: Path, domain_id: int | None, namespa
         extra['disturbance'] = (td, ang[:, 0], ang[:, 1])
     if exp.kind == 'blocks':
         extra['events'] = params.get('events', ())
-    plot_experiment(out / f'{exp.name}.png', exp.kind, f'{exp.figure}: {exp.description}',
-                    recordings, t0, extra)
     summary = {'experiment': exp.name, 'figure': exp.figure, 'metrics': metrics,
-               'runs': runs_info}
+               'runs': runs_info, 'verdicts': judge(exp.kind, metrics)}
     if analyse_only and (out / 'metrics.json').is_file():
         summary['runs'] = json.loads((out / 'metrics.json').read_text()).get('runs', {})
     (out / 'metrics.json').write_text(json.dumps(summary, indent=2, default=_json) + '\n')
-    _out(f'{exp.name}: ' + _metrics_line(metrics))
+    files.append('metrics.json')
+    _out(f"{exp.name} ({exp.figure}): each metric, the paper's value, the verdict:")
+    for line in metrics_table(exp.kind, metrics):
+        _out('  ' + line)
+    plot_experiment(out / f'{exp.name}.png', exp.kind, f'{exp.figure}: {exp.description}',
+                    recordings, t0, {**extra, 'params': params})
+    files.append(f'{exp.name}.png')
+    summary['files'] = files
     return summary
 
 
 def _json(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
-    return str(value)
-
-
-def _metrics_line(metrics: Mapping[str, Any]) -> str:
-    parts = []
-    for key, value in metrics.items():
-        if isinstance(value, Mapping):
-            inner = ' '.join(f'{k}={_fmt(v)}' for k, v in value.items())
-            parts.append(f'[{key}] {inner}')
-        else:
-            parts.append(f'{key}={_fmt(value)}')
-    return '  '.join(parts)
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return f'{value:.3g}'
     return str(value)
 
 
@@ -255,7 +293,38 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='recompute metrics and plot from the recordings of a previous run')
     parser.add_argument('--period', type=float, default=None,
                         help='posture controller period in s (default: its parameter file)')
+    parser.add_argument('--duration', type=float, default=None, metavar='S',
+                        help='at most S s of sim time per run after its settle time (a quick '
+                             'look: the metrics then cover only that)')
     return parser.parse_args(argv)
+
+
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def _describe_files(folder: Path, files: Sequence[str]) -> list[str]:
+    lines = []
+    for name in files:
+        path = folder / name
+        if path.is_dir():
+            size = sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
+            lines.append(f'  {name}/  (bag, {size / 1e6:.1f} MB; open with myrmex_bag info '
+                         f'{path})')
+        elif path.is_file():
+            lines.append(f'  {name}')
+    return lines
+
+
+def _domain(args: argparse.Namespace) -> contextlib.AbstractContextManager[int | None]:
+    """The domain to run on: the one asked for, or a free one held for the whole command."""
+    from myrmex_bringup.env import reserve_domain
+
+    if args.domain_id is not None:
+        return contextlib.nullcontext(args.domain_id)
+    if 'ROS_DOMAIN_ID' in os.environ:
+        return contextlib.nullcontext(None)
+    return reserve_domain()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -271,18 +340,74 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f'experiments: unknown experiment {unknown[0]!r}; one of '
                          f'{", ".join(EXPERIMENTS)}, all, list\n')
         return 2
+    if args.duration is not None and args.duration <= 0:
+        sys.stderr.write('experiments: --duration must be > 0\n')
+        return 2
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _run_all(args, names)
+    except KeyboardInterrupt:
+        # Raised before a run folder existed (start-up, imports) or by a handler's exit.
+        sys.stderr.write('experiments: interrupted\n')
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run_all(args: argparse.Namespace, names: Sequence[str]) -> int:
     start = time.monotonic()
     status = 0
-    for name in names:
-        try:
-            run_experiment(EXPERIMENTS[name], Path(args.output), args.domain_id,
-                           args.namespace, not args.no_bag, args.period, args.analyse_only,
-                           args.truth_attitude)
-        except (RuntimeError, OSError) as exc:
-            sys.stderr.write(f'experiments: {name} failed: {exc}\n')
-            status = 1
-    _out(f'experiments: {len(names)} run in {time.monotonic() - start:.0f} s')
+    output = Path(args.output)
+    with _domain(args) as domain_id:
+        if domain_id is not None and args.domain_id is None:
+            _out(f'experiments: ROS_DOMAIN_ID={domain_id} (a free one; set ROS_DOMAIN_ID or '
+                 '--domain-id to choose)')
+        for name in names:
+            code = _run_one(EXPERIMENTS[name], output, domain_id, args)
+            if code == 130:
+                return code
+            status = status or code
+    _out(f'experiments: {len(names)} run in {time.monotonic() - start:.0f} s'
+         + ('' if status == 0 else '; FAILED: see above'))
     return status
+
+
+def _run_one(exp: Experiment, output: Path, domain_id: int | None,
+             args: argparse.Namespace) -> int:
+    if args.analyse_only:
+        folder = (output / exp.name / LATEST).resolve()
+        if not (folder / 'metrics.json').is_file() and not any(folder.glob('*.npz')):
+            sys.stderr.write(f'experiments: {exp.name}: no previous run in {output / exp.name}'
+                             f'/{LATEST} to analyse\n')
+            return 1
+    else:
+        folder = new_run_folder(output, exp.name).resolve()
+        _out(f'[{exp.name}] writing to {folder}')
+    try:
+        summary = run_experiment(exp, folder, domain_id, args.namespace, not args.no_bag,
+                                 args.period, args.analyse_only, args.truth_attitude,
+                                 args.duration)
+    except KeyboardInterrupt:
+        _incomplete(folder, 'interrupted (Ctrl-C or SIGTERM)')
+        sys.stderr.write(f'experiments: {exp.name} interrupted; incomplete output left in '
+                         f'{folder}\n')
+        return 130
+    except (RuntimeError, OSError, ValueError) as exc:
+        _incomplete(folder, f'failed: {exc}')
+        sys.stderr.write(f'experiments: {exp.name} FAILED: {exc}\n  incomplete output left in '
+                         f"{folder} (the graph's log: {folder}/*.log)\n")
+        return 1
+    if not args.analyse_only:
+        point_latest(folder)
+    _out(f'wrote {folder} ({output / exp.name / LATEST}):')
+    for line in _describe_files(folder, summary['files']):
+        _out(line)
+    return 0
+
+
+def _incomplete(folder: Path, reason: str) -> None:
+    with contextlib.suppress(OSError), contextlib.suppress(KeyboardInterrupt):
+        (folder / INCOMPLETE).write_text(f'{reason}\n')
 
 
 if __name__ == '__main__':

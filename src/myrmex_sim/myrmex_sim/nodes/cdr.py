@@ -5,8 +5,9 @@ outputs, published a few times per millisecond of wall time between physics step
 conversion costs about twice the DDS write itself (about 27 of 40 µs CPU per message, cold
 caches, measured with ``bench/bench_sim.py``). The sim's messages keep their layout from one
 publication to the next (same names, frames, covariances and array lengths), so the CDR
-bytes are produced once by rclpy's own serializer, and each publication only overwrites
-``header.stamp`` and the float64 fields in place.
+bytes are produced once by rclpy's own serializer (cut to the length Fast-CDR wrote:
+:mod:`myrmex_ros_util.cdr`), and each publication only overwrites ``header.stamp`` and the
+float64 fields in place.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from collections.abc import Callable, Sequence
 import struct
 from typing import Any
 
-from rclpy.serialization import serialize_message
+from myrmex_ros_util.cdr import serialize
 
 __all__ = ['SerializedMessage']
 
@@ -50,7 +51,7 @@ class SerializedMessage:
         for count, store in blocks:
             store(msg, [_sentinel(first + i) for i in range(count)])
             first += count
-        data = serialize_message(msg)
+        data = serialize(msg)
         if data[:2] != _CDR_LE:
             msg_ = f'{type(msg).__name__}: serialized as {data[:2]!r}, not little-endian CDR'
             raise ValueError(msg_)

@@ -6,9 +6,12 @@ the machine; progress (sim time, wall time, real-time factor) is printed while i
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+import contextlib
 from dataclasses import dataclass, replace
 from pathlib import Path
+import signal
+import threading
 import time
 from typing import IO, Any
 
@@ -16,6 +19,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 
 from myrmex_bringup.experiments.nodes.driver import ExperimentDriver
@@ -79,7 +83,10 @@ def run_graph(
     start = time.monotonic()
     launcher = Launcher(nodes, namespace, domain_id, output=log)
     context = Context()
-    rclpy.init(context=context, domain_id=launcher.domain_id)
+    # rclpy's own SIGINT handler would shut the context down under the running executor;
+    # Python's raises KeyboardInterrupt between two spins instead.
+    rclpy.init(context=context, domain_id=launcher.domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)
     driver = None
     codes: Mapping[str, int] = {}
@@ -91,6 +98,7 @@ def run_graph(
         executor.add_node(driver)
         last_report = time.monotonic()
         last_progress = (time.monotonic(), 0.0)
+        reporter = _Progress(progress, duration, start)
         while driver.t0 is None or driver.elapsed() < duration:
             executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
@@ -101,17 +109,18 @@ def run_graph(
                 if sim_t > last_progress[1]:
                     last_progress = (now, sim_t)
                 elif now - last_progress[0] > 30.0:
-                    msg = f'sim time stuck at {sim_t:.2f} s for 30 s'
+                    waiting = _waiting(driver, schedule) or 'running'
+                    msg = f'sim time stuck at {sim_t:.2f} s for 30 s ({waiting})'
                     raise RuntimeError(msg)
-                if progress is not None:
-                    wall = now - start
-                    progress(f'sim {sim_t:6.1f}/{duration:.1f} s  wall {wall:6.1f} s')
+                reporter.report(now, sim_t, _waiting(driver, schedule))
             if now - start > wall_timeout:
                 msg = f'wall-clock limit of {wall_timeout:.0f} s reached'
                 raise RuntimeError(msg)
         sim_time = driver.elapsed()
     finally:
-        codes = launcher.stop()
+        # A second Ctrl-C must not cut the stop short and leave the graph running.
+        with _sigint_ignored():
+            codes = launcher.stop()
         if driver is not None:
             executor.remove_node(driver)
             driver.destroy_node()
@@ -119,3 +128,53 @@ def run_graph(
         try_shutdown(context=context)
     assert driver is not None
     return RunResult(driver.rec, time.monotonic() - start, sim_time, codes)
+
+
+def _waiting(driver: ExperimentDriver, schedule: Callable[[float], Setpoint]) -> str:
+    """What the run waits for before its schedule starts ('' once it runs)."""
+    if driver.t0 is not None:
+        return ''
+    if driver.now_s <= 0.0:
+        return "the simulator's /clock"
+    names = {'gt': 'sim/ground_truth', 'cmd': 'joint_commands'}
+    missing = [names.get(m, f'a subscriber on {m}') for m in driver.waiting_for(schedule(0.0))]
+    return ', '.join(missing) if missing else 'the first tick'
+
+
+class _Progress:
+    """Progress lines: only when they say something new, or every ``repeat`` s while waiting."""
+
+    def __init__(self, sink: Callable[[str], None] | None, duration: float, start: float,
+                 repeat: float = 5.0) -> None:
+        self._sink = sink
+        self._duration = duration
+        self._start = start
+        self._repeat = repeat
+        self._last = ('', -1.0)
+
+    def report(self, now: float, sim_t: float, waiting: str) -> None:
+        if self._sink is None:
+            return
+        wall = now - self._start
+        if waiting:
+            text = f'waiting for {waiting}'
+            if text != self._last[0] or now - self._last[1] >= self._repeat:
+                self._sink(f'{text}  (wall {wall:.0f} s)')
+                self._last = (text, now)
+            return
+        text = f'sim {sim_t:6.1f}/{self._duration:.1f} s'
+        if text != self._last[0]:
+            self._sink(f'{text}  wall {wall:6.1f} s')
+            self._last = (text, now)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
