@@ -19,12 +19,16 @@ from myrmex_bag.qos import reliable_profile
 from myrmex_bag.writer import BagWriter
 
 
-def tilted_imu_bag(path: Path) -> Path:
-    """Roll 0.1 rad and pitch -0.05 rad after 1 s (ZYX), level before."""
+def tilted_imu_bag(path: Path, stamp0: int = 5 * 10**9, log0: int | None = None) -> Path:
+    """Roll 0.1 rad and pitch -0.05 rad after 1 s (ZYX), level before.
+
+    Stamps from ``stamp0`` ns every 10 ms; log times the same, or from ``log0`` (a recorder
+    on the wall clock recording sim-time stamps).
+    """
     with BagWriter(path) as writer:
         writer.add_topic('/imu/data', 'sensor_msgs/msg/Imu', [reliable_profile()])
         for i in range(200):
-            t = 5 * 10**9 + i * 10**7
+            t = stamp0 + i * 10**7
             roll, pitch = (0.1, -0.05) if i >= 100 else (0.0, 0.0)
             cr, sr, cp, sp = (math.cos(roll / 2), math.sin(roll / 2), math.cos(pitch / 2),
                               math.sin(pitch / 2))
@@ -32,7 +36,8 @@ def tilted_imu_bag(path: Path) -> Path:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 10**9)
             msg.orientation.w, msg.orientation.x = cr * cp, sr * cp
             msg.orientation.y, msg.orientation.z = cr * sp, -sr * sp
-            writer.write('/imu/data', bytes(serialize_message(msg)), t)
+            log = t if log0 is None else log0 + i * 10**7 + 3 * 10**6
+            writer.write('/imu/data', bytes(serialize_message(msg)), log)
     return path
 
 
@@ -46,6 +51,16 @@ def test_attitude_series_and_plot(tmp_path: Path) -> None:
     png = plot_attitude(bag, tmp_path / 'plots' / 'attitude.png')
     image = matplotlib.image.imread(png)
     assert image.shape[0] > 300 and image.shape[1] > 600
+
+
+def test_sim_time_stamps_from_zero_are_the_time_axis(tmp_path: Path) -> None:
+    # Sim time starts at 0; the recorder logged on the wall clock (1.8e9 s).
+    bag = tilted_imu_bag(tmp_path / 'sim', stamp0=0, log0=1_800_000_000 * 10**9)
+    t, roll, _ = attitude_series(bag, '/imu/data')
+    assert t[0] == 0.0 and t[-1] == pytest.approx(1.99)
+    assert roll[99] == pytest.approx(0.0) and roll[100] == pytest.approx(math.degrees(0.1))
+    png = plot_attitude(bag, tmp_path / 'sim.png')
+    assert png.is_file()
 
 
 def test_roll_pitch_yaw_of_a_quaternion() -> None:

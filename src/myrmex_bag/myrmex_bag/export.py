@@ -67,8 +67,9 @@ def attitude_series(bag_dir: str | os.PathLike[str], topic: str, t0_ns: int | No
                     ) -> tuple[list[float], list[float], list[float]]:
     """``(t_s, roll_deg, pitch_deg)`` of ``topic`` (Imu or Odometry orientations).
 
-    Time is the header stamp when set, else the log time, in s from ``t0_ns`` (default: the
-    series' first sample); samples are sorted by it. Roll is about ``base_link`` x
+    Time is the message's own header stamp (0 included: sim time starts there), the log
+    time only for messages without a header, in s from ``t0_ns`` (default: the series'
+    first sample); samples are sorted by it. Roll is about ``base_link`` x
     (forward), pitch about y (left).
 
     Raises:
@@ -100,7 +101,9 @@ def _attitude(bag_dir: str | os.PathLike[str], topic: str
             raise BagError(msg)
         r, p, _ = quaternion_to_roll_pitch_yaw(q.x, q.y, q.z, q.w)
         stamp = stamp_ns(decoded)
-        times.append(stamp if stamp else message.log_time_ns)
+        # A stamp of 0 is a valid sim time (the first samples of a sim run), not a missing
+        # one: only messages without a header fall back to the log time.
+        times.append(stamp if stamp is not None else message.log_time_ns)
         roll.append(math.degrees(r))
         pitch.append(math.degrees(p))
     order = sorted(range(len(times)), key=times.__getitem__)
