@@ -21,11 +21,12 @@ import pytest
 
 from myrmex_bringup.graph import NodeLaunch, build_graph
 from myrmex_kinematics.quaternion import angle_between, quat_to_euler, tilt_between
+from myrmex_sim.sim import MAG_FIELD_WORLD
 
 pytestmark = pytest.mark.integration
 LOG = logging.getLogger(__name__)
 
-DECLINATION = math.atan2(-6.5, 16.5)  # the sim's default field (east, north, up)
+DECLINATION = math.atan2(MAG_FIELD_WORLD[0], MAG_FIELD_WORLD[1])  # the sim's default field
 FUSION = NodeLaunch('myrmex_control', 'imu_fusion', 'imu_fusion', ('imu_fusion.yaml',),
                     {'use_sim_time': True, 'declination': DECLINATION})
 

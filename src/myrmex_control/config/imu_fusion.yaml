@@ -5,7 +5,7 @@ imu_fusion:
     ki: 0.3                  # gyro-bias integral gain (tilt error)
     ki_mag: 0.02             # gyro-bias integral gain (heading error)
     use_mag: true
-    declination: 0.0         # rad, east positive (the sim's default field: -0.375)
+    declination: 0.0         # rad, east positive (the sim's default field: 0; set your site's)
     mag_gain: 1.0
     accel_tau: 0.05          # s, low-pass of the specific force (world frame)
     accel_gate_low: 0.1      # | |a| - g | / g with full accelerometer weight

@@ -38,8 +38,11 @@ __all__ = [
     'run',
 ]
 
-#: Earth's field near São Paulo (IGRF, approximate), world frame x east, y north, z up, T.
-MAG_FIELD_WORLD = (-6.5e-6, 16.5e-6, 14.3e-6)
+#: Earth's field, world frame x east, y north, z up, T: the strength and inclination of São
+#: Paulo's (IGRF, approximate: 17.7 µT horizontal, 14.3 µT up) with its declination (-21.5°)
+#: taken out, so that magnetic north is the world's y, as ``imu_fusion``'s default
+#: ``declination`` (0) assumes. A real robot sets its site's declination on imu_fusion.
+MAG_FIELD_WORLD = (0.0, 17.7e-6, 14.3e-6)
 NS_PER_S = 1_000_000_000
 
 
