@@ -31,7 +31,9 @@ demo: build
 	$(ROSENV) myrmex_launch demo
 
 bench: build
-	@for b in bench/bench_*.py; do echo "== $$b"; $(ROSENV) python $$b || exit 1; done
+	@set -o pipefail; log=$$(mktemp); \
+	for b in bench/bench_*.py; do echo "== $$b"; $(ROSENV) python $$b | tee -a $$log || { rm -f $$log; exit 1; }; done; \
+	$(ROSENV) python bench/figures.py $$log; rm -f $$log
 
 experiments: build
 	$(ROSENV) experiments $(or $(SCENARIO),all)

@@ -24,6 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 for pkg in ('myrmex_kinematics', 'myrmex_control'):
     sys.path.insert(0, str(REPO / 'src' / pkg))
 
+from figures import figure  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -127,6 +128,8 @@ def bench_replay(root: Path, domain: int) -> None:
     errors = sorted(abs((b - a) - (d - c)) / 1e6 for a, b, c, d in
                     zip(received, received[1:], recorded, recorded[1:], strict=False))
     p90 = errors[int(0.9 * len(errors))]
+    figure('bench_bag', 'replay interval error, median', statistics.median(errors), 'ms',
+           at_most=1.0, source='test_replay_keeps_the_recorded_intervals')
     OUT.write(f'replay at rate 1: {len(received)}/{len(recorded)} messages, interval error '
               f'median {statistics.median(errors):.3f} ms, p90 {p90:.3f} ms, '
               f'max {errors[-1]:.3f} ms\n')

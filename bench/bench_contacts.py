@@ -20,6 +20,7 @@ from __future__ import annotations
 import sys
 import time
 
+from figures import figure
 import numpy as np
 from numpy.typing import NDArray
 
@@ -132,6 +133,7 @@ def main() -> None:
                   f'({airborne} airborne); CPU per step {cpu * 1e6:.0f} us '
                   f'(best of {repeats}){worst}\n')
     cpu = min(step_cpu(robot) for _ in range(repeats))
+    figure('bench_contacts', 'standing, CPU per step', cpu * 1e6, 'us')
     OUT.write(f'standing, 4000 steps with 100 Hz contact samples: CPU per step '
               f'{cpu * 1e6:.1f} us (best of {repeats})\n')
 

@@ -11,6 +11,7 @@ import math
 import sys
 import time
 
+from figures import figure
 import numpy as np
 
 from myrmex_control.fusion import FusionConfig, MahonyFilter
@@ -42,15 +43,20 @@ def main() -> None:
         flt.update(data.gyro[k], data.accel[k], data.mag[k], 0.01)
     per = (time.perf_counter() - t0) / len(data.t)
     out.write(f'MahonyFilter.update: {per * 1e6:.1f} us per sample (with magnetometer)\n')
+    figure('bench_fusion', 'MahonyFilter.update', per * 1e6, 'us')
 
     default, plain = FusionConfig(), FusionConfig(accel_tau=0.0, accel_gate_low=10.0,
                                                   accel_gate_high=11.0)
     out.write('static tilt, start 17-57 deg off, max error over the last 10 s of 40 s (deg):\n')
+    worst = 0.0
     for roll, pitch, yaw in ((0, 0, 0), (20, 0, 45), (0, -20, -120), (-15, 25, 170),
                              (30, -30, 10)):
         d = make_stream(static(roll, pitch, yaw), 40.0, bias=GYRO_BIAS, seed=1)
         err = tilt_errors(default, d, q0=quat_from_euler(0.3, -0.3, 1.0))
+        worst = max(worst, float(err[d.t >= 30].max()))
         out.write(f'  roll {roll:4d} pitch {pitch:4d} yaw {yaw:5d}: {err[d.t >= 30].max():.3f}\n')
+    figure('bench_fusion', 'static tilt error, worst of 5', worst, 'deg', at_most=0.5,
+           source='test_fusion_sim static bound')
 
     cases = [('rocking +-8 deg roll, +-5 deg pitch', make_stream(rocking, 40.0, bias=GYRO_BIAS,
                                                                  seed=3)),

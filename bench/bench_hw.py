@@ -21,6 +21,8 @@ import time
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'src/myrmex_hw'))
 
+from figures import figure  # noqa: E402
+
 from myrmex_hw import hmi  # noqa: E402
 from myrmex_hw.bus import SerialDynamixelBus, SerialHmiBus  # noqa: E402
 from myrmex_hw.transport import SerialTransport  # noqa: E402
@@ -85,6 +87,8 @@ def run_case(name, protocol, baud, opts, cycles, target, tmp: Path) -> None:
     verdict = '' if target is None else ('  PASS' if med <= target else '  FAIL')
     goal = f'{target:6.1f}' if target is not None else '     -'
     med_ok = statistics.median(clean) * 1e3 if clean else float('nan')
+    figure('bench_hw', f'{name}, median cycle', med, 'ms', at_most=target,
+           source='this benchmark' if target is not None else '')
     OUT.write(f'{name:48s} {limit:8.2f} {goal} {med:8.2f} {p95:8.2f} {max(durations) * 1e3:8.2f} '
               f'{med / limit:6.3f} {failures:5d}/{len(durations) * len(IDS):<5d} {med_ok:8.2f}'
               f'{verdict}\n')

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+from figures import figure
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'myrmex_kinematics'))
@@ -94,6 +95,8 @@ def main() -> int:
     out.write(f'  stance_joint_rates            {fast:8.2f} us\n')
     out.write(f'  vectorised numpy reference    {ref:8.2f} us\n')
     out.write(f'  speed-up                      {ref / fast:8.1f} x\n')
+    figure('bench_kinematics', 'stance_joint_rates, median', fast, 'us')
+    figure('bench_kinematics', 'stance_joint_rates speed-up over numpy', ref / fast, 'x')
     out.write(f'  eq. (22) literally (18x18)    {lit:8.2f} us  ({lit / fast:.1f} x slower)\n')
 
     n = 100_000

@@ -23,6 +23,7 @@ import subprocess
 import sys
 import time
 
+from figures import figure
 import numpy as np
 
 HERE = Path(__file__).resolve()
@@ -159,6 +160,9 @@ def bench(seconds: float, rate: float, domain_id: int) -> int:
 
             node.create_timer(period, on_timer)
             # Warm up until both paths deliver, then measure.
+            sys.stdout.write('bench_latency: graph started; waiting for joint_commands and '
+                             'the relay to deliver\n')
+            sys.stdout.flush()
             deadline = time.monotonic() + 30.0
             while time.monotonic() < deadline and (len(arrivals_cmd) < 50
                                                    or len(arrivals_relay) < 50):
@@ -170,10 +174,18 @@ def bench(seconds: float, rate: float, domain_id: int) -> int:
             arrivals_cmd.clear()
             arrivals_relay.clear()
             state['measuring'] = True
-            end = time.monotonic() + seconds
+            start = time.monotonic()
+            end = start + seconds
+            shown = 0
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.01)
                 launcher.check()
+                elapsed = int(time.monotonic() - start)
+                if elapsed >= shown + 10:
+                    shown = elapsed - elapsed % 10
+                    sys.stdout.write(f'bench_latency: measuring, {shown}/{seconds:.0f} s, '
+                                     f'{len(sent)} samples sent\n')
+                    sys.stdout.flush()
             state['measuring'] = False
             t_drain = time.monotonic() + 0.5
             while time.monotonic() < t_drain:
@@ -213,6 +225,14 @@ def bench(seconds: float, rate: float, domain_id: int) -> int:
               f'p99 {np.percentile(b, 99):.3f} ms, lost {relay_missed}\n')
     out.write(f'  ratio: median {np.median(a) / np.median(b):.2f}x, '
               f'p99 {np.percentile(a, 99) / np.percentile(b, 99):.2f}x (target <= 1.5x)\n')
+    name = 'bench_latency'
+    figure(name, 'control path median', float(np.median(a)), 'ms')
+    figure(name, 'control path / relay floor, median', float(np.median(a) / np.median(b)), 'x',
+           at_most=1.5, source='this benchmark (issue 12)')
+    figure(name, 'control path / relay floor, p99',
+           float(np.percentile(a, 99) / np.percentile(b, 99)), 'x', at_most=1.5,
+           source='this benchmark (issue 12)')
+    figure(name, 'missed ticks', missed, 'ticks', at_most=0, source='one command per sample')
     return 0
 
 

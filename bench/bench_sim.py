@@ -19,6 +19,8 @@ import sys
 import time
 from typing import Any
 
+from figures import figure
+
 from myrmex_bringup.env import node_env, reserve_domain
 
 REPO = Path(__file__).resolve().parents[1]
@@ -53,6 +55,8 @@ def bench_core(seconds: float) -> None:
         for _ in range(steps):
             sim.world.step()
         physics = (time.process_time() - cpu1) / steps
+    figure('bench_sim', 'core, CPU per step', cpu / steps * 1e6, 'us', at_most=sim.dt * 1e6,
+           source='one 400 Hz step per 2.5 ms')
     OUT.write(f'core (no ROS), flat, 400 Hz physics, all samples at 100 Hz: '
               f'{steps / wall:.0f} steps/s, real-time factor {steps * sim.dt / wall:.1f}x '
               f'(per CPU second used: {steps * sim.dt / cpu:.1f}x); CPU per step '
@@ -199,6 +203,9 @@ def bench_node(seconds: float, lockstep: bool) -> None:
             sim_s = (clock['ns'] - c0) / 1e9
             rates = ', '.join(f'{k} {(counts[k] - n0[k]) / sim_s:.0f} Hz' for k in counts)
             mode = 'lockstep 75 ms with an echo controller' if lockstep else 'free run'
+            figure('bench_sim', f'sim node, {mode}: real-time factor', sim_s / wall, 'x',
+                   at_least=1.0 if not lockstep else None,
+                   source='real time needs >= 1' if not lockstep else '')
             OUT.write(f'sim node process, {mode}: real-time factor {sim_s / wall:.1f}x '
                       f'({sim_s:.1f} s simulated in {wall:.1f} s; per CPU second the sim '
                       f'used: {sim_s / cpu:.1f}x); received per simulated second: {rates}\n')
