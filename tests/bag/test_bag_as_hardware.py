@@ -25,6 +25,7 @@ from sensor_msgs.msg import Imu, JointState
 from myrmex_bag.decode import decoder
 from myrmex_bag.reader import BagReader
 from myrmex_bringup.env import find_executable, node_env
+from support.bags import decode_every_message
 
 pytestmark = pytest.mark.integration
 
@@ -45,6 +46,9 @@ def test_a_sim_bag_drives_the_control_nodes_as_the_readme_says(
     assert recorded.returncode == 0, recorded.stdout + recorded.stderr
     reader = BagReader(bag)
     assert set(REPLAYED) <= set(reader.topics)
+    # Every topic of a --record bag decodes with both independent readers.
+    by_rosbags, by_mcap = decode_every_message(bag)
+    assert by_rosbags == by_mcap and by_rosbags['/sim/foot_contacts'] > 0, by_rosbags
     clock = [m for m in reader.messages(['/clock'])]
     assert len(clock) > 100
 

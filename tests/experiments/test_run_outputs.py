@@ -8,23 +8,19 @@ when it failed or was interrupted, and leaves bags that both independent readers
 
 from __future__ import annotations
 
-from collections import Counter
 import os
 from pathlib import Path
 import re
 import signal
 import subprocess
 
-from mcap_ros2.reader import read_ros2_messages
 import pytest
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
 
 from myrmex_bringup.env import find_executable, node_env
+from support.bags import decode_every_message
 
 pytestmark = pytest.mark.integration
 
-STORE = get_typestore(Stores.ROS2_JAZZY)
 FOLDER = re.compile(r'^\[demo\] writing to (\S+)$', re.M)
 DOMAIN = re.compile(r'^experiments: ROS_DOMAIN_ID=(\d+) ', re.M)
 TRACEBACK_WORDS = ('Traceback', 'pybind11', 'Error:')
@@ -52,21 +48,6 @@ def _finish(process: subprocess.Popen[str], timeout: float = 300.0) -> str:
         out, _ = process.communicate()
         pytest.fail(f'no exit within {timeout} s:\n{out}')
     return out
-
-
-def decode_every_message(bag: Path) -> tuple[Counter[str], Counter[str]]:
-    """Messages per topic as decoded by rosbags and by mcap-ros2-support (errors propagate)."""
-    by_rosbags: Counter[str] = Counter()
-    with Reader(bag) as reader:
-        for connection, _, raw in reader.messages():
-            STORE.deserialize_cdr(raw, connection.msgtype)
-            by_rosbags[connection.topic] += 1
-    by_mcap: Counter[str] = Counter()
-    for path in sorted(bag.glob('*.mcap')):
-        for message in read_ros2_messages(str(path)):
-            assert message.ros_msg is not None
-            by_mcap[message.channel.topic] += 1
-    return by_rosbags, by_mcap
 
 
 def _listed(out: str, folder: Path) -> set[str]:
