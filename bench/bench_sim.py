@@ -187,12 +187,16 @@ def bench_node(seconds: float, lockstep: bool) -> None:
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         try:
+            OUT.write('sim node process: waiting for its /clock to reach 1 s\n')
+            OUT.flush()
             deadline = time.monotonic() + 60.0
             while clock['ns'] < 1_000_000_000 and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)       # start-up and 1 s of warm-up
             if clock['ns'] < 0:
                 OUT.write('sim node did not start\n')
                 return
+            OUT.write(f'sim node process: started, measuring {seconds:.0f} s\n')
+            OUT.flush()
             c0, t0 = clock['ns'], time.monotonic()
             cpu0 = _cpu_seconds(proc.pid)
             n0 = dict(counts)

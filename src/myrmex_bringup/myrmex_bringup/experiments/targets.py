@@ -53,13 +53,12 @@ _WALK_CONTROL = {
     'distance_m': Target('the whole patch', meaning='distance walked over the patch'),
     'cog_inside_fraction': Target(
         '1 (statically stable)', low=1.0,
-        meaning='share of samples with the CoG inside the polygon of the loaded feet (> 1 N); '
-                'below 1: samples with the CoG outside it or fewer than 3 feet loaded, '
-                'mostly at tripod changes'),
+        meaning='share of samples with the CoG over the loaded feet (> 1 N); the rest: '
+                'CoG outside their polygon or fewer than 3 feet loaded (tripod changes)'),
     'min_margin_m': Target(
         '> 0', low=0.0,
         meaning='smallest stability margin; negative: the CoG was that far outside the '
-                'support polygon (or from the loaded feet, with fewer than 3)'),
+                'support polygon'),
 }
 _WALK_CROSS = {
     'pitch_reduction': Target('≥ 5× smaller with control', low=5.0,

@@ -89,6 +89,7 @@ def run_graph(
                signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)
     driver = None
+    sim_time: float | None = None
     codes: Mapping[str, int] = {}
     try:
         launcher.start()
@@ -120,6 +121,8 @@ def run_graph(
     finally:
         # A second Ctrl-C must not cut the stop short and leave the graph running.
         with _sigint_ignored():
+            if progress is not None and sim_time is not None:
+                progress('stopping the graph')  # after Ctrl-C the caller's line says it
             codes = launcher.stop()
         if driver is not None:
             executor.remove_node(driver)
@@ -142,7 +145,8 @@ def _waiting(driver: ExperimentDriver, schedule: Callable[[float], Setpoint]) ->
 
 
 class _Progress:
-    """Progress lines: only when they say something new, or every ``repeat`` s while waiting."""
+    """Progress lines, only when they say something new: what the run waits for (again every
+    ``repeat`` s while it waits), then sim time every ``repeat`` s while it advances."""
 
     def __init__(self, sink: Callable[[str], None] | None, duration: float, start: float,
                  repeat: float = 5.0) -> None:
@@ -163,7 +167,8 @@ class _Progress:
                 self._last = (text, now)
             return
         text = f'sim {sim_t:6.1f}/{self._duration:.1f} s'
-        if text != self._last[0]:
+        if text != self._last[0] and (not self._last[0].startswith('sim')
+                                      or now - self._last[1] >= self._repeat):
             self._sink(f'{text}  wall {wall:6.1f} s')
             self._last = (text, now)
 
