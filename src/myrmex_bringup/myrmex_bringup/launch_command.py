@@ -105,7 +105,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``myrmex_launch``; returns the process exit code."""
     args = _parse_args(argv)
     if args.job == 'demo':
-        return _demo(args)
+        try:
+            return _demo(args)
+        except KeyboardInterrupt:  # while the experiments module loads
+            sys.stderr.write('myrmex_launch demo: interrupted\n')
+            return 130
     overrides: dict[str, dict[str, Any]] = {}
     try:
         for text in args.overrides:
