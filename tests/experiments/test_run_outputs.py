@@ -110,8 +110,10 @@ STAGES = {'start-up': 'writing to', 'graph': 'waiting for', 'plot': ' done: '}
 
 @pytest.mark.parametrize('stage', sorted(STAGES))
 def test_ctrl_c_is_one_line_at_any_stage(tmp_path: Path, ros_domain: int, stage: str) -> None:
-    process = _start(['myrmex_launch', 'demo', '--domain-id', str(ros_domain)], ros_domain,
-                     tmp_path)
+    # The plot stage comes after the whole walk: there the demo is cut to 1 s of walking.
+    command = (['experiments', 'demo', '--duration', '1'] if stage == 'plot'
+               else ['myrmex_launch', 'demo'])
+    process = _start([*command, '--domain-id', str(ros_domain)], ros_domain, tmp_path)
     assert process.stdout is not None
     seen = ''
     while STAGES[stage] not in seen:
