@@ -31,6 +31,7 @@ import json
 import math
 import os
 from pathlib import Path
+import shutil
 import signal
 import sys
 import time
@@ -198,7 +199,6 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
     from myrmex_bringup.experiments.plots import plot_experiment
     from myrmex_bringup.experiments.record import Recording
 
-    files: list[str] = []
     plan, params = plan_experiment(exp)
     if max_duration is not None:
         plan = [(run, min(duration, max_duration), schedule)
@@ -218,6 +218,8 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
         ctl_period = float(overrides.get('posture_controller', {}).get('period', 0.075))
         sim = {**SIM_LOCKSTEP, 'lockstep_period': ctl_period, **run.sim}
         bag_dir = out / f'bag_{run.label}' if bag else None
+        if bag_dir is not None and bag_dir.exists():
+            shutil.rmtree(bag_dir)
         nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir,
                           truth_attitude)
         total = run.settle + duration
@@ -227,15 +229,11 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
         def progress(text: str, tag: str = tag) -> None:
             _out(f'{tag} {text}')
 
-        files.append(f'{run.label}.log')
-        if bag_dir is not None:
-            files.append(bag_dir.name)
         with (out / f'{run.label}.log').open('w') as log:
             result = run_graph(nodes, schedule, total, namespace, domain_id, log,
                                progress=progress, truth_imu=truth_attitude)
         rec = result.recording
         rec.save(out / f'{run.label}.npz')
-        files.append(f'{run.label}.npz')
         recordings[run.label] = rec
         t0[run.label] = _walk_start(exp, run, rec)
         runs_info[run.label] = {'wall_s': round(result.wall, 1),
@@ -261,14 +259,14 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
     if analyse_only and (out / 'metrics.json').is_file():
         summary['runs'] = json.loads((out / 'metrics.json').read_text()).get('runs', {})
     (out / 'metrics.json').write_text(json.dumps(summary, indent=2, default=_json) + '\n')
-    files.append('metrics.json')
     _out(f"{exp.name} ({exp.figure}): each metric, the paper's value, the verdict:")
     for line in metrics_table(exp.kind, metrics):
         _out('  ' + line)
     plot_experiment(out / f'{exp.name}.png', exp.kind, f'{exp.figure}: {exp.description}',
                     recordings, t0, {**extra, 'params': params})
-    files.append(f'{exp.name}.png')
-    summary['files'] = files
+    # The folder is this run's alone: all it holds was written now (but for --analyse-only).
+    summary['files'] = (['metrics.json', f'{exp.name}.png'] if analyse_only
+                        else sorted(p.name for p in out.iterdir()))
     return summary
 
 
