@@ -31,9 +31,9 @@ demo: build
 	$(ROSENV) myrmex_launch demo
 
 bench: build
-	@set -o pipefail; log=$$(mktemp); \
-	for b in bench/bench_*.py; do echo "== $$b"; $(ROSENV) python $$b | tee -a $$log || { rm -f $$log; exit 1; }; done; \
-	$(ROSENV) python bench/figures.py $$log; rm -f $$log
+	@export MYRMEX_FIGURES=$$(mktemp); \
+	for b in bench/bench_*.py; do echo "== $$b"; $(ROSENV) python $$b || { rm -f $$MYRMEX_FIGURES; exit 1; }; done; \
+	$(ROSENV) python bench/figures.py $$MYRMEX_FIGURES; rm -f $$MYRMEX_FIGURES
 
 experiments: build
 	$(ROSENV) experiments $(or $(SCENARIO),all)

@@ -1,9 +1,10 @@
 """The figures a benchmark reports, each against its target, and the summary of ``make bench``.
 
-A benchmark calls :func:`figure` for each number that matters: it prints the figure as one
-``#figure {json}`` line beside its own report. ``python bench/figures.py LOG`` reads those
-lines back from the log of every benchmark and prints one table: figure, value, target,
-verdict. A target is a bound (``<=`` or ``>=``) where the project states one (a test, an
+A benchmark calls :func:`figure` for each number that matters; with ``MYRMEX_FIGURES`` set
+(``make bench`` sets it) the figure is appended to that file as one ``#figure {json}``
+line, and nothing is printed (the benchmark's own report has the number).
+``python bench/figures.py FILE`` reads the lines back and prints one table: figure, value,
+target, verdict. A target is a bound (``<=`` or ``>=``) where the project states one (a test, an
 issue, a README), none otherwise.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 import sys
 
@@ -21,11 +23,14 @@ PREFIX = '#figure '
 
 def figure(bench: str, name: str, value: float, unit: str, at_most: float | None = None,
            at_least: float | None = None, source: str = '') -> None:
-    """Print one figure of ``bench`` with its bound (``at_most`` / ``at_least``, if any)."""
-    sys.stdout.write(PREFIX + json.dumps({
-        'bench': bench, 'name': name, 'value': value, 'unit': unit, 'at_most': at_most,
-        'at_least': at_least, 'source': source}) + '\n')
-    sys.stdout.flush()
+    """Record one figure of ``bench`` with its bound (``at_most`` / ``at_least``, if any)."""
+    path = os.environ.get('MYRMEX_FIGURES')
+    if not path:
+        return
+    with open(path, 'a', encoding='utf-8') as stream:
+        stream.write(PREFIX + json.dumps({
+            'bench': bench, 'name': name, 'value': value, 'unit': unit, 'at_most': at_most,
+            'at_least': at_least, 'source': source}) + '\n')
 
 
 def _verdict(row: dict[str, object]) -> str:
