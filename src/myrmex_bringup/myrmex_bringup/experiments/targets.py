@@ -58,7 +58,7 @@ _WALK_CONTROL = {
     'min_margin_m': Target(
         '> 0', low=0.0,
         meaning='smallest stability margin; negative: the CoG was that far outside the '
-                'support polygon'),
+                'support polygon (from the loaded feet, when fewer than 3)'),
 }
 _WALK_CROSS = {
     'pitch_reduction': Target('≥ 5× smaller with control', low=5.0,
