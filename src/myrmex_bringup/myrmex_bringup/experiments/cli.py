@@ -3,9 +3,10 @@
 Usage::
 
     experiments list                 # the experiments and the figures they reproduce
-    experiments terrain_a            # one experiment -> output/terrain_a/
+    experiments terrain_a            # one experiment -> output/terrain_a/<stamp>/
     experiments all                  # every experiment
     experiments demo                 # make demo: terrain A with posture control
+    experiments demo --duration 2    # the same, cut to 2 s of walking
 
 Each experiment starts the graph (the simulator in lockstep mode and the control nodes, each
 its own process, through :class:`myrmex_bringup.launcher.Launcher`), drives it with
