@@ -46,19 +46,36 @@ def test_heading_of_imu_data_in_the_default_graph(launch_nodes: Any, rclpy_conte
     launch_nodes(nodes, wait_topics=['imu/data', 'sim/ground_truth'], timeout=60.0)
     probe = rclpy_context.node('heading_probe')
     deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-    truth: dict[int, float] = {}
+    truth: list[tuple[float, float]] = []
     est: list[tuple[float, float]] = []
 
     def yaw(o: Any) -> float:
         return float(quat_to_euler(np.array([o.x, o.y, o.z, o.w]))[2])
 
-    probe.create_subscription(Odometry, 'sim/ground_truth', lambda m: truth.__setitem__(
-        round(_stamp(m.header) * 1000), yaw(m.pose.pose.orientation)), deep)
+    probe.create_subscription(Odometry, 'sim/ground_truth', lambda m: truth.append(
+        (_stamp(m.header), yaw(m.pose.pose.orientation))), deep)
     probe.create_subscription(Imu, 'imu/data', lambda m: est.append(
         (_stamp(m.header), yaw(m.orientation))), deep)
-    assert rclpy_context.spin_until(lambda: bool(est) and est[-1][0] > 6.0, timeout=120.0)
-    errors = [math.degrees(math.remainder(y - truth[round(t * 1000)], math.tau))
-              for t, y in est if t > 1.0 and round(t * 1000) in truth]
-    assert len(errors) > 50
-    median = float(np.median(np.abs(errors)))
-    assert median < HEADING_BOUND_DEG, f'heading error median {median:.1f} deg'
+    def matched() -> list[float]:
+        """Heading error (deg) of each imu/data sample after 1 s with a truth sample <= 11 ms
+        away (both 100 Hz; under load either stream can arrive seconds behind the other)."""
+        if not truth:
+            return []
+        t_true = np.array([t for t, _ in truth])
+        order = np.argsort(t_true)
+        t_true, y_true = t_true[order], np.array([y for _, y in truth])[order]
+        out = []
+        for t, y in list(est):
+            k = int(np.clip(np.searchsorted(t_true, t), 1, len(t_true) - 1))
+            k = k if abs(t_true[k] - t) < abs(t_true[k - 1] - t) else k - 1
+            if t > 1.0 and abs(t_true[k] - t) <= 0.011:
+                out.append(math.degrees(math.remainder(y - y_true[k], math.tau)))
+        return out
+
+    done = rclpy_context.spin_until(lambda: len(matched()) >= 100, timeout=180.0)
+    errors = matched()
+    summary = (f'{len(errors)} samples matched of {len(est)} imu/data, {len(truth)} truth; '
+               f'|heading error| median {np.median(np.abs(errors)) if errors else math.nan:.1f}'
+               f' deg, max {np.max(np.abs(errors)) if errors else math.nan:.1f} deg')
+    assert done, summary
+    assert float(np.median(np.abs(errors))) < HEADING_BOUND_DEG, summary
