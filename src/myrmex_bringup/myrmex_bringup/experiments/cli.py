@@ -321,7 +321,7 @@ def _domain(args: argparse.Namespace) -> contextlib.AbstractContextManager[int |
 
     if args.domain_id is not None:
         return contextlib.nullcontext(args.domain_id)
-    if 'ROS_DOMAIN_ID' in os.environ:
+    if 'ROS_DOMAIN_ID' in os.environ or args.analyse_only:
         return contextlib.nullcontext(None)
     return reserve_domain()
 
