@@ -20,9 +20,22 @@ $(STAMP): requirements.txt
 
 install: $(STAMP)
 
+# tf2_msgs (src/tf2_msgs) is built from the rosidl wheels unless a sourced ROS has its own;
+# the wheels' CMake packages live under the virtualenv, which is then a CMake prefix.
+ifeq ($(shell scripts/ros_has_package tf2_msgs && echo yes),yes)
+COLCON_ARGS := --packages-skip tf2_msgs
+BUILD_TOOLS := true
+else
+COLCON_ARGS :=
+BUILD_TOOLS := scripts/build_tools $(VENV)/bin/python
+endif
+COLCON_ENV := CMAKE_PREFIX_PATH=$(CURDIR)/$(VENV)$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH} \
+  AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
+
 build: install
-	cd ros2_ws && ../$(ROSENV) colcon --log-level error build --event-handlers console_cohesion- summary+ >/dev/null \
-	  || (cd ros2_ws && ../$(ROSENV) colcon build --event-handlers console_direct+; exit 1)
+	@$(BUILD_TOOLS)
+	cd ros2_ws && $(COLCON_ENV) ../$(ROSENV) colcon --log-level error build $(COLCON_ARGS) --event-handlers console_cohesion- summary+ >/dev/null \
+	  || ($(COLCON_ENV) ../$(ROSENV) colcon build $(COLCON_ARGS) --event-handlers console_direct+; exit 1)
 
 test: build
 	$(ROSENV) python -m pytest $(PYTEST_ARGS)
