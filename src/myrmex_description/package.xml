@@ -3,13 +3,18 @@
 <package format="3">
   <name>myrmex_description</name>
   <version>0.1.0</version>
-  <description>The robot description of Myrmex on ROS topics: robot_description.</description>
+  <description>The robot description of Myrmex on ROS topics: robot_description, and the TF tree (tf, tf_static) of its links from joint_states.</description>
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>myrmex_kinematics</exec_depend>
   <exec_depend>myrmex_ros_util</exec_depend>
 

@@ -26,18 +26,21 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        *_share('config'),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
     maintainer='Myrmex developers',
     maintainer_email='dev@myrmex.invalid',
     description=(
-        'The robot description of Myrmex on ROS topics: robot_description.'
+        'The robot description of Myrmex on ROS topics: robot_description, and the TF '
+        'tree (tf, tf_static) of its links from joint_states.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'description_publisher = myrmex_description.nodes.description_publisher:main',
+            'state_publisher = myrmex_description.nodes.state_publisher:main',
         ],
     },
 )

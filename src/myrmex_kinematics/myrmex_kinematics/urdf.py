@@ -40,6 +40,14 @@ def _vec(*xs: float) -> str:
     return ' '.join(_f(x) for x in xs)
 
 
+def _exact(*xs: float) -> str:
+    """The shortest text of each value that reads back as the same double, for the joint
+    origins: the URDF's transforms then equal ``fk`` to rounding (9 digits left 1e-9 m)."""
+    texts = [repr(float(x)) for x in xs]
+    texts = [t[:-2] if t.endswith('.0') else t for t in texts]
+    return ' '.join('0' if t in ('-0', '0') else t for t in texts)
+
+
 def _inertial(link: ET.Element, mass: float, xyz: tuple[float, float, float],
               dims: tuple[float, float, float]) -> None:
     """Box inertia of size dims (m) about its centre at xyz."""
@@ -126,7 +134,7 @@ def generate_urdf(model: HexapodModel) -> str:
                                   type='revolute')
             ET.SubElement(joint, 'parent', link=parent)
             ET.SubElement(joint, 'child', link=child)
-            ET.SubElement(joint, 'origin', xyz=_vec(*xyz), rpy=_vec(*rpy))
+            ET.SubElement(joint, 'origin', xyz=_exact(*xyz), rpy=_exact(*rpy))
             ET.SubElement(joint, 'axis', xyz=axis)
             ET.SubElement(joint, 'limit', lower=_f(float(model.q_lower[i, j])),
                           upper=_f(float(model.q_upper[i, j])),
@@ -135,7 +143,7 @@ def generate_urdf(model: HexapodModel) -> str:
         tip = ET.SubElement(robot, 'joint', name=f'{leg}_foot_joint', type='fixed')
         ET.SubElement(tip, 'parent', link=f'{leg}_tibia')
         ET.SubElement(tip, 'child', link=f'{leg}_foot')
-        ET.SubElement(tip, 'origin', xyz=_vec(a1, 0.0, 0.0), rpy='0 0 0')
+        ET.SubElement(tip, 'origin', xyz=_exact(a1, 0.0, 0.0), rpy='0 0 0')
 
     ET.indent(robot, space='  ')
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding='unicode') + '\n'

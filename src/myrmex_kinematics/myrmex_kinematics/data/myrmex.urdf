@@ -121,7 +121,7 @@
   <joint name="leg1_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg1_coxa" />
-    <origin xyz="0.0964055454 -0.0528898933 0.045" rpy="0 0 -0.50178216" />
+    <origin xyz="0.09640554539386346 -0.05288989333806348 0.045" rpy="0 0 -0.5017821599483696" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
@@ -235,7 +235,7 @@
   <joint name="leg2_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg2_coxa" />
-    <origin xyz="0 -0.065 0.045" rpy="0 0 -1.57079633" />
+    <origin xyz="0 -0.065 0.045" rpy="0 0 -1.5707963267948966" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
@@ -349,7 +349,7 @@
   <joint name="leg3_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg3_coxa" />
-    <origin xyz="-0.0964055454 -0.0528898933 0.045" rpy="0 0 -2.63981049" />
+    <origin xyz="-0.09640554539386346 -0.05288989333806348 0.045" rpy="0 0 -2.6398104936414235" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
@@ -463,7 +463,7 @@
   <joint name="leg4_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg4_coxa" />
-    <origin xyz="0.0964055454 0.0528898933 0.045" rpy="0 0 0.50178216" />
+    <origin xyz="0.09640554539386346 0.052889893338063466 0.045" rpy="0 0 0.5017821599483696" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
@@ -577,7 +577,7 @@
   <joint name="leg5_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg5_coxa" />
-    <origin xyz="7.96020419e-18 0.065 0.045" rpy="0 0 1.57079633" />
+    <origin xyz="7.960204194457797e-18 0.065 0.045" rpy="0 0 1.5707963267948966" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
@@ -691,7 +691,7 @@
   <joint name="leg6_thigh" type="revolute">
     <parent link="base_link" />
     <child link="leg6_coxa" />
-    <origin xyz="-0.0964055454 0.0528898933 0.045" rpy="0 0 2.63981049" />
+    <origin xyz="-0.09640554539386346 0.052889893338063466 0.045" rpy="0 0 2.6398104936414235" />
     <axis xyz="0 0 1" />
     <limit lower="-1.04719755" upper="1.04719755" effort="2.94" velocity="7.48" />
   </joint>
