@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import math
-
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 import numpy as np
 import pytest
 
-from myrmex_description.tf_tree import (TfTree, UrdfError, chain_pose, quat_from_rpy,
-                                        quat_to_matrix)
+from myrmex_description.tf_tree import TfTree, UrdfError, chain_pose
 import myrmex_kinematics as mk
 from myrmex_kinematics.urdf import default_urdf_path
 
@@ -47,15 +44,6 @@ def test_every_foot_frame_is_the_library_fk(u: np.ndarray) -> None:
     for i in range(6):
         _, p = chain_pose(transforms, 'base_link', f'leg{i + 1}_foot')
         assert np.max(np.abs(p - feet[i])) < 1e-9
-
-
-@settings(max_examples=100, deadline=None)
-@given(st.floats(-math.pi, math.pi), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi))
-def test_quaternion_of_rpy_is_the_library_rotation(roll: float, pitch: float,
-                                                   yaw: float) -> None:
-    q = quat_from_rpy(roll, pitch, yaw)
-    assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
-    assert np.allclose(quat_to_matrix(q), mk.rotation_from_rpy(roll, pitch, yaw), atol=1e-12)
 
 
 def test_partial_joint_states_publish_only_the_named_joints() -> None:

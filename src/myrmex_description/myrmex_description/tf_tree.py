@@ -19,8 +19,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['MOVING_TYPES', 'Transform', 'TfTree', 'UrdfError', 'UrdfJoint', 'chain_pose',
-           'quat_from_rpy', 'quat_multiply', 'quat_to_matrix']
+from myrmex_kinematics.quaternion import quat_from_euler, quat_multiply, quat_to_matrix
+
+__all__ = ['MOVING_TYPES', 'Transform', 'TfTree', 'UrdfError', 'UrdfJoint', 'chain_pose']
 
 FloatArray = NDArray[np.float64]
 MOVING_TYPES = ('revolute', 'continuous', 'prismatic')
@@ -29,37 +30,6 @@ KNOWN_TYPES = (*MOVING_TYPES, 'fixed')
 
 class UrdfError(ValueError):
     """The URDF cannot be turned into a transform tree."""
-
-
-def quat_from_rpy(roll: float, pitch: float, yaw: float) -> FloatArray:
-    """Quaternion (x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array([sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy,
-                     cr * cp * cy + sr * sp * sy])
-
-
-def quat_multiply(p: FloatArray, q: FloatArray) -> FloatArray:
-    """Hamilton product p ⊗ q of (x, y, z, w) quaternions."""
-    px, py, pz, pw = p
-    qx, qy, qz, qw = q
-    return np.array([pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw,
-                     pw * qw - px * qx - py * qy - pz * qz])
-
-
-def quat_to_matrix(q: FloatArray) -> FloatArray:
-    """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 @dataclass(frozen=True)
@@ -118,7 +88,7 @@ def _joint(el: ET.Element) -> UrdfJoint:
         msg = f'joint {name!r}: zero axis'
         raise UrdfError(msg)
     return UrdfJoint(name, kind, str(parent.get('link')), str(child.get('link')), xyz,
-                     quat_from_rpy(*rpy), axis / norm if norm > 0 else axis)
+                     quat_from_euler(*rpy), axis / norm if norm > 0 else axis)
 
 
 class TfTree:

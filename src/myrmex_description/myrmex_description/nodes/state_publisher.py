@@ -20,15 +20,20 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-                       qos_profile_sensor_data)
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 from tf2_msgs.msg import TFMessage
 
-from myrmex_description.tf_tree import Transform, TfTree, UrdfError
-from myrmex_ros_util.spinning import run_node
+from myrmex_description.tf_tree import TfTree, Transform, UrdfError
 from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.spinning import run_node
 
 __all__ = ['PARAMS', 'STATIC_QOS', 'TF_QOS', 'StatePublisher', 'main']
 
