@@ -43,6 +43,7 @@ setup(
             'gait_planner = myrmex_control.nodes.gait_node:main',
             'posture_controller = myrmex_control.nodes.posture_node:main',
             'posture_rerun = myrmex_control.rerun:main',
+            'leg_odometry = myrmex_control.nodes.odometry_node:main',
         ],
     },
 )

@@ -1,0 +1,15 @@
+# leg_odometry parameters (descriptions and ranges: myrmex_control/nodes/odometry_node.py).
+leg_odometry:
+  ros__parameters:
+    odom_frame: odom
+    base_frame: base_link
+    publish_tf: true
+    slip_tolerance: 0.002     # m per joint sample, from the median step of the planted feet
+    min_contact_force: 2.0    # N on gait/foot_contacts for a stance foot to count as planted
+    contact_max_age: 0.05     # s
+    imu_max_age: 0.05         # s
+    drift_per_metre: 0.03     # stated position stddev gained per metre walked
+    position_stddev: 0.001    # m
+    velocity_stddev: 0.01     # m/s
+    input_timeout: 0.5        # s
+    diagnostics_period: 1.0   # s

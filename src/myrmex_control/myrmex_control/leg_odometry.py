@@ -1,0 +1,145 @@
+"""Leg odometry: the body's pose in ``odom`` from the planted feet and the IMU attitude.
+
+Pure Python and numpy, no ROS. A planted foot does not move in the world, so between two
+joint samples k-1 and k the body moves by what the foot appears to move, seen from the
+body and turned into the world by the IMU attitude:
+
+    Δp_odom_base = R_{k-1} p_i(k-1) − R_k p_i(k)
+
+for every foot i planted at both samples (``p_i`` = ``fk(model, q)``, in ``base_link``;
+``R`` = attitude of ``base_link`` in ``odom``). The step is the mean over the planted feet
+that agree with their median within ``slip_tolerance``; a foot further off is slipping (or
+not yet loaded) and is left out of that step. Which feet are planted is the caller's
+decision: the stance set of the gait planner, less the feet whose contact estimate reports
+too little load.
+
+``odom`` is the frame of the body's first pose with roll and pitch taken out: origin at the
+first ``base_link`` position, z up, x along the first heading. Roll and pitch are the
+IMU's; yaw is the IMU's, less its first value.
+
+Covariance (stated, not estimated): position standard deviation
+``sqrt(σ0² + (drift_per_metre · s)²)`` on x, y and z, with ``s`` the path length so far;
+orientation from the IMU's own covariance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from myrmex_kinematics.frames import rot_z
+
+__all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'yaw_of']
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+def yaw_of(R: FloatArray) -> float:
+    """Heading (rad) of a rotation: the angle of its x axis in the horizontal plane."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
+@dataclass(frozen=True)
+class OdometryConfig:
+    """Numbers of the odometry.
+
+    Attributes:
+        slip_tolerance: m per step; a planted foot whose step differs from the median of
+            the planted feet by more is left out of that step.
+        drift_per_metre: stated position standard deviation gained per metre walked.
+        position_stddev: stated position standard deviation at the start, m.
+        velocity_stddev: stated standard deviation of the linear velocity, m/s.
+        max_dt: s; a longer gap between samples (or a backwards one) starts the feet over
+            without a step.
+    """
+
+    slip_tolerance: float = 0.002
+    drift_per_metre: float = 0.03
+    position_stddev: float = 0.001
+    velocity_stddev: float = 0.01
+    max_dt: float = 0.5
+
+
+@dataclass(frozen=True)
+class OdometryStep:
+    """The odometry after one joint sample.
+
+    Attributes:
+        t: sample time, s.
+        position: ``base_link`` origin in ``odom``, m.
+        rotation: attitude of ``base_link`` in ``odom`` (3, 3).
+        velocity: linear velocity of ``base_link`` in ``base_link``, m/s.
+        used: (6,) feet whose step made this one.
+        slipped: (6,) planted feet left out as slipping.
+        distance: path length so far, m.
+    """
+
+    t: float
+    position: FloatArray
+    rotation: FloatArray
+    velocity: FloatArray
+    used: BoolArray
+    slipped: BoolArray
+    distance: float
+
+    def position_variance(self, config: OdometryConfig) -> float:
+        """Stated variance (m²) of each position coordinate."""
+        return config.position_stddev ** 2 + (config.drift_per_metre * self.distance) ** 2
+
+
+@dataclass
+class LegOdometry:
+    """Integrates the body's motion from successive joint samples."""
+
+    config: OdometryConfig = field(default_factory=OdometryConfig)
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: the next sample defines ``odom`` again."""
+        self.position = np.zeros(3)
+        self.distance = 0.0
+        self._yaw0: float | None = None
+        self._prev: tuple[float, FloatArray, FloatArray, BoolArray] | None = None
+
+    def update(self, t: float, p_base_foot: FloatArray, R_world_base: FloatArray,
+               planted: BoolArray) -> OdometryStep:
+        """One joint sample.
+
+        Args:
+            t: sample time, s.
+            p_base_foot: (6, 3) foot positions in ``base_link`` (``fk`` of the joints), m.
+            R_world_base: attitude of ``base_link`` from the IMU (3, 3).
+            planted: (6,) feet on the ground and loaded at this sample.
+        """
+        feet = np.asarray(p_base_foot, dtype=float).reshape(6, 3)
+        planted = np.asarray(planted, dtype=bool).reshape(6) & np.all(np.isfinite(feet), axis=1)
+        if self._yaw0 is None:
+            self._yaw0 = yaw_of(R_world_base)
+        R = rot_z(-self._yaw0) @ np.asarray(R_world_base, dtype=float)
+        used = np.zeros(6, dtype=bool)
+        slipped = np.zeros(6, dtype=bool)
+        velocity = np.zeros(3)
+        prev = self._prev
+        if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
+            t0, R0, feet0, planted0 = prev
+            both = planted & planted0
+            if np.any(both):
+                steps = (R0 @ feet0[both].T - R @ feet[both].T).T
+                median = np.median(steps, axis=0)
+                agree = np.linalg.norm(steps - median, axis=1) <= self.config.slip_tolerance
+                idx = np.flatnonzero(both)
+                used[idx[agree]] = True
+                slipped[idx[~agree]] = True
+                if np.any(agree):
+                    step = steps[agree].mean(axis=0)
+                    self.position = self.position + step
+                    self.distance += float(np.linalg.norm(step))
+                    velocity = R.T @ step / (t - t0)
+        self._prev = (t, R, feet, planted)
+        return OdometryStep(t, self.position.copy(), R, velocity, used, slipped, self.distance)

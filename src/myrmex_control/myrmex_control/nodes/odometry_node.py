@@ -1,0 +1,243 @@
+"""``leg_odometry``: rclpy adapter over :class:`myrmex_control.leg_odometry.LegOdometry`.
+
+One odometry step per ``joint_states`` message (sensor-data QoS, history 100), at that
+message's stamp: the feet from ``fk`` of the joints, the attitude from the ``imu/data``
+sample nearest that stamp (sensor-data QoS, history 200; none within ``imu_max_age``: the
+step is refused), the planted feet = the legs not in the latest ``gait/swing_targets``
+(reliable) less, when ``gait/foot_contacts`` (sensor_msgs/JointState, names
+``leg<i>_foot``, effort = normal force N) has a sample within ``contact_max_age``, the feet
+loaded by less than ``min_contact_force``. Publishes ``odom`` (nav_msgs/Odometry, frame
+``odom_frame``, child ``base_frame``, twist in ``base_frame``, covariances as in
+:mod:`myrmex_control.leg_odometry`) and the same pose on ``tf`` (tf2_msgs/TFMessage), and
+``/diagnostics`` every ``diagnostics_period``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Header
+from tf2_msgs.msg import TFMessage
+
+from myrmex_control.leg_odometry import LegOdometry, OdometryConfig, OdometryStep
+from myrmex_control.posture_io import put_joint_positions, stamp_s, swing_mask
+import myrmex_kinematics as mk
+from myrmex_kinematics.quaternion import quat_from_matrix, quat_to_matrix
+from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
+from myrmex_ros_util.spinning import run_node
+
+__all__ = ['PARAMS', 'LegOdometryNode', 'main']
+
+PARAMS = ParamTable([
+    ParamSpec('odom_frame', 'odom', 'frame id of the odometry frame', read_only=True),
+    ParamSpec('base_frame', 'base_link', 'frame id of the body', read_only=True),
+    ParamSpec('publish_tf', True, 'also publish odom_frame -> base_frame on tf',
+              read_only=True),
+    ParamSpec('slip_tolerance', 0.002, 'm per joint sample: a planted foot whose step differs '
+              'from the median of the planted feet by more is left out', range=(1e-5, 0.1)),
+    ParamSpec('min_contact_force', 2.0, 'N: a stance foot whose gait/foot_contacts force is '
+              'lower is not planted', range=(0.0, 100.0)),
+    ParamSpec('contact_max_age', 0.05, 's: gait/foot_contacts older than this (from the joint '
+              'sample stamp) are not used', range=(0.0, 10.0)),
+    ParamSpec('imu_max_age', 0.05, 's: the imu/data sample used must be this close to the '
+              'joint sample stamp', range=(0.001, 10.0)),
+    ParamSpec('drift_per_metre', 0.03, 'stated position standard deviation gained per metre '
+              'walked', range=(0.0, 1.0)),
+    ParamSpec('position_stddev', 0.001, 'stated position standard deviation at start, m',
+              range=(0.0, 10.0)),
+    ParamSpec('velocity_stddev', 0.01, 'stated linear velocity standard deviation, m/s',
+              range=(0.0, 10.0)),
+    ParamSpec('input_timeout', 0.5, 's of the node clock before joint_states count as stale',
+              range=(0.01, 60.0)),
+    ParamSpec('diagnostics_period', 1.0, 'seconds between /diagnostics messages',
+              range=(0.1, 60.0), read_only=True),
+])
+
+JOINT_STATES_DEPTH = 100
+IMU_DEPTH = 200
+IMU_BUFFER = 50  # imu/data samples kept to find the one nearest a joint sample (0.5 s)
+
+
+def config_from(values: Any) -> OdometryConfig:
+    return OdometryConfig(slip_tolerance=float(values['slip_tolerance']),
+                          drift_per_metre=float(values['drift_per_metre']),
+                          position_stddev=float(values['position_stddev']),
+                          velocity_stddev=float(values['velocity_stddev']))
+
+
+class LegOdometryNode(Node):
+    """``joint_states`` + ``imu/data`` + stance/contacts -> ``odom`` and ``tf``."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('leg_odometry', **kwargs)
+        self.params = PARAMS.declare(self, on_change=self.on_params)
+        self.model = mk.load_model()
+        self.odometry = LegOdometry(config_from(self.params.values))
+        self.q = np.full(18, math.nan)
+        self.imu: deque[tuple[float, np.ndarray, list[float]]] = deque(maxlen=IMU_BUFFER)
+        self.swing = np.zeros(6, dtype=bool)
+        self.contacts: tuple[float, np.ndarray] | None = None
+        self.counts = {'steps': 0, 'refused': 0, 'slipped_feet': 0, 'no_support': 0}
+        self.last_refusal = ''
+        self.last_rx_ns: int | None = None
+        self.last: OdometryStep | None = None
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_odom = self.create_publisher(Odometry, 'odom', reliable)
+        self.pub_tf = (self.create_publisher(TFMessage, 'tf', QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            if self.params['publish_tf'] else None)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+
+        def sensor(depth: int) -> QoSProfile:
+            return QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
+                              durability=qos_profile_sensor_data.durability)
+
+        self.create_subscription(Imu, 'imu/data', self.on_imu, sensor(IMU_DEPTH))
+        self.create_subscription(JointState, 'gait/swing_targets', self.on_swing, reliable)
+        self.create_subscription(JointState, 'gait/foot_contacts', self.on_contacts,
+                                 sensor(10))
+        self.create_subscription(JointState, 'joint_states', self.on_joint_states,
+                                 sensor(JOINT_STATES_DEPTH))
+        self.create_timer(float(self.params['diagnostics_period']), self.on_diagnostics)
+
+    def on_params(self, values: Any) -> None:
+        self.odometry.config = config_from(values)
+
+    def refuse(self, reason: str) -> None:
+        self.counts['refused'] += 1
+        self.last_refusal = reason
+        self.get_logger().warning(f'odometry step refused: {reason}', throttle_duration_sec=2.0)
+
+    def on_imu(self, msg: Imu) -> None:
+        o = msg.orientation
+        q = np.array([o.x, o.y, o.z, o.w], dtype=float)
+        norm = float(np.linalg.norm(q))
+        if not math.isfinite(norm) or norm < 0.5:
+            self.refuse('imu/data orientation is not a unit quaternion')
+            return
+        self.imu.append((stamp_s(msg.header), quat_to_matrix(q / norm),
+                         list(msg.orientation_covariance)))
+
+    def on_swing(self, msg: JointState) -> None:
+        self.swing = swing_mask(msg.name)
+
+    def on_contacts(self, msg: JointState) -> None:
+        force = np.full(6, math.nan)
+        for name, f in zip(msg.name, msg.effort, strict=False):
+            if name.startswith('leg') and name.endswith('_foot') and name[3:-5].isdigit():
+                i = int(name[3:-5]) - 1
+                if 0 <= i < 6:
+                    force[i] = f
+        self.contacts = (stamp_s(msg.header), force)
+
+    def attitude_at(self, t: float) -> tuple[np.ndarray, list[float]] | None:
+        if not self.imu:
+            return None
+        stamp, R, cov = min(self.imu, key=lambda s: abs(s[0] - t))
+        if abs(stamp - t) > float(self.params['imu_max_age']):
+            return None
+        return R, cov
+
+    def planted(self, t: float) -> np.ndarray:
+        stance = ~self.swing
+        if self.contacts is not None and abs(self.contacts[0] - t) <= float(
+                self.params['contact_max_age']):
+            force = self.contacts[1]
+            loaded = np.isfinite(force) & (force >= float(self.params['min_contact_force']))
+            stance = stance & loaded
+        return stance
+
+    def on_joint_states(self, msg: JointState) -> None:
+        self.last_rx_ns = self.get_clock().now().nanoseconds
+        if len(msg.name) != len(msg.position):
+            self.refuse(f'joint_states: {len(msg.name)} names, {len(msg.position)} positions')
+            return
+        put_joint_positions(msg, self.q)
+        if not np.all(np.isfinite(self.q)):
+            self.refuse('joint_states: not every joint has a finite position yet')
+            return
+        t = stamp_s(msg.header)
+        attitude = self.attitude_at(t)
+        if attitude is None:
+            self.refuse(f'no imu/data within {self.params["imu_max_age"]} s of {t:.3f} s')
+            return
+        R, imu_cov = attitude
+        step = self.odometry.update(t, mk.fk(self.model, self.q.reshape(6, 3)), R,
+                                    self.planted(t))
+        self.counts['steps'] += 1
+        self.counts['slipped_feet'] += int(step.slipped.sum())
+        if not step.used.any():
+            self.counts['no_support'] += 1
+        self.last = step
+        self.publish(msg.header, step, imu_cov)
+
+    def publish(self, header: Header, step: OdometryStep, imu_cov: list[float]) -> None:
+        config = self.odometry.config
+        odom = Odometry()
+        odom.header.stamp = header.stamp
+        odom.header.frame_id = str(self.params['odom_frame'])
+        odom.child_frame_id = str(self.params['base_frame'])
+        p, o = odom.pose.pose.position, odom.pose.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in step.position)
+        o.x, o.y, o.z, o.w = (float(v) for v in quat_from_matrix(step.rotation))
+        cov = np.zeros((6, 6))
+        cov[0, 0] = cov[1, 1] = cov[2, 2] = step.position_variance(config)
+        cov[3:, 3:] = np.asarray(imu_cov, dtype=float).reshape(3, 3)
+        odom.pose.covariance = [float(v) for v in cov.ravel()]
+        v = odom.twist.twist.linear
+        v.x, v.y, v.z = (float(x) for x in step.velocity)
+        twist_cov = np.zeros((6, 6))
+        twist_cov[0, 0] = twist_cov[1, 1] = twist_cov[2, 2] = config.velocity_stddev ** 2
+        twist_cov[3, 3] = twist_cov[4, 4] = twist_cov[5, 5] = -1.0  # angular: not estimated
+        odom.twist.covariance = [float(x) for x in twist_cov.ravel()]
+        self.pub_odom.publish(odom)
+        if self.pub_tf is not None:
+            tf = TransformStamped()
+            tf.header = odom.header
+            tf.child_frame_id = odom.child_frame_id
+            tr = tf.transform.translation
+            tr.x, tr.y, tr.z = p.x, p.y, p.z
+            tf.transform.rotation = o
+            self.pub_tf.publish(TFMessage(transforms=[tf]))
+
+    def on_diagnostics(self) -> None:
+        now = self.get_clock().now()
+        level, message = DiagnosticStatus.OK, 'ok'
+        if self.last_rx_ns is None:
+            level, message = DiagnosticStatus.WARN, 'no joint_states received yet'
+        elif now.nanoseconds - self.last_rx_ns > float(self.params['input_timeout']) * 1e9:
+            age = (now.nanoseconds - self.last_rx_ns) * 1e-9
+            level, message = DiagnosticStatus.ERROR, f'joint_states stale: last {age:.2f} s ago'
+        elif self.last_refusal:
+            level, message = DiagnosticStatus.WARN, f'refused: {self.last_refusal}'
+        elif self.last is not None and not self.last.used.any():
+            level, message = DiagnosticStatus.WARN, 'no planted foot: position held'
+        self.last_refusal = ''
+        values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
+        if self.last is not None:
+            values.append(KeyValue(key='distance_m', value=f'{self.last.distance:.4f}'))
+            values.append(KeyValue(key='planted_used', value=''.join(
+                str(i + 1) for i in range(6) if self.last.used[i])))
+        status = DiagnosticStatus(level=level, name='leg_odometry', hardware_id='myrmex',
+                                  message=message, values=values)
+        self.pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
+                                              status=[status]))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the odometry node until shutdown; returns 1 on a configuration error."""
+    return run_node('leg_odometry', LegOdometryNode, (ParameterConfigError,), args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
