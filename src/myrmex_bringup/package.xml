@@ -25,6 +25,7 @@
   <exec_depend>myrmex_sim</exec_depend>
   <exec_depend>myrmex_bag</exec_depend>
   <exec_depend>myrmex_description</exec_depend>
+  <exec_depend>myrmex_viz</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

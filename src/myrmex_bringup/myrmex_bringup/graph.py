@@ -29,7 +29,9 @@ from typing import Any
 
 __all__ = [
     'CONTROL_NODES',
+    'FOXGLOVE_NODE',
     'HARDWARE_CHOICES',
+    'STATE_PUBLISHERS',
     'NodeLaunch',
     'build_graph',
     'parse_override',
@@ -71,7 +73,25 @@ CONTROL_NODES = (
     NodeLaunch('myrmex_control', 'posture_controller', 'posture_controller',
                ('posture_controller.yaml',)),
     NodeLaunch('myrmex_description', 'description_publisher', 'description_publisher'),
+    NodeLaunch('myrmex_description', 'state_publisher', 'state_publisher',
+               ('state_publisher.yaml',)),
+    NodeLaunch('myrmex_control', 'leg_odometry', 'leg_odometry', ('leg_odometry.yaml',)),
 )
+
+#: Who turns joint_states into tf: ours, or (on a ROS machine) robot_state_publisher, which
+#: then also publishes robot_description from its parameter.
+STATE_PUBLISHERS = ('myrmex', 'robot_state_publisher')
+
+#: The Foxglove WebSocket server (loopback, no client commands; myrmex_viz README).
+FOXGLOVE_NODE = NodeLaunch('myrmex_viz', 'foxglove_server', 'foxglove_server',
+                           ('foxglove_server.yaml',))
+
+
+def _robot_state_publisher() -> NodeLaunch:
+    from myrmex_description.nodes.description_publisher import load_urdf
+
+    return NodeLaunch('robot_state_publisher', 'robot_state_publisher',
+                      'robot_state_publisher', parameters={'robot_description': load_urdf('')})
 
 
 def _device_dir(namespace: str) -> Path:
@@ -120,6 +140,8 @@ def build_graph(
     use_sim_time: bool | None = None,
     overrides: Mapping[str, Mapping[str, Any]] | None = None,
     control: bool = True,
+    foxglove: bool = False,
+    state_publisher: str = 'myrmex',
 ) -> list[NodeLaunch]:
     """The processes of the robot's graph, in start order.
 
@@ -130,6 +152,8 @@ def build_graph(
         use_sim_time: defaults to ``True`` with the simulator and ``False`` otherwise.
         overrides: per node name, parameters that win over every file and default.
         control: include the control nodes.
+        foxglove: add the Foxglove WebSocket server.
+        state_publisher: one of :data:`STATE_PUBLISHERS`.
 
     Raises:
         ValueError: unknown hardware, or an override for a node not in the graph.
@@ -141,6 +165,16 @@ def build_graph(
     nodes = _hardware_nodes(hardware, namespace, sim_parameters)
     if control:
         nodes += list(CONTROL_NODES)
+        if state_publisher == 'robot_state_publisher':
+            nodes = [n for n in nodes
+                     if n.name not in ('description_publisher', 'state_publisher')]
+            nodes.append(_robot_state_publisher())
+        elif state_publisher != 'myrmex':
+            msg = (f'state_publisher must be one of {", ".join(STATE_PUBLISHERS)}, '
+                   f'got {state_publisher!r}')
+            raise ValueError(msg)
+    if foxglove:
+        nodes.append(FOXGLOVE_NODE)
     overrides = overrides or {}
     names = {n.name for n in nodes}
     unknown = sorted(set(overrides) - names)

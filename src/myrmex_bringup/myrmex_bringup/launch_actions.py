@@ -11,7 +11,12 @@ from __future__ import annotations
 from typing import Any
 
 from myrmex_bringup.env import DEFAULT_DOMAIN_ID, DISCOVERY_RANGE, find_executable
-from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
+from myrmex_bringup.graph import (
+    HARDWARE_CHOICES,
+    STATE_PUBLISHERS,
+    build_graph,
+    parse_override,
+)
 from myrmex_bringup.launcher import load_parameters
 
 __all__ = ['LAUNCH_ARGUMENTS', 'generate_launch_description', 'graph_actions']
@@ -22,6 +27,9 @@ LAUNCH_ARGUMENTS = (
     ('namespace', '', 'namespace of every node'),
     ('control', 'true', 'start the control nodes'),
     ('overrides', '', 'space-separated node:param:=value overrides'),
+    ('foxglove', 'false', 'start the Foxglove WebSocket server (loopback; myrmex_viz README)'),
+    ('state_publisher', 'myrmex', 'myrmex or robot_state_publisher: who publishes tf from '
+     'joint_states (robot_state_publisher needs a ROS install)'),
 )
 
 
@@ -37,7 +45,9 @@ def graph_actions(values: dict[str, str]) -> list[Any]:
     namespace = values.get('namespace', '').strip('/')
     graph = build_graph(values.get('hardware', 'sim'), namespace,
                         values.get('scenario') or None, overrides=overrides,
-                        control=values.get('control', 'true').lower() in ('true', '1', 'yes'))
+                        control=values.get('control', 'true').lower() in ('true', '1', 'yes'),
+                        foxglove=values.get('foxglove', 'false').lower() in ('true', '1', 'yes'),
+                        state_publisher=values.get('state_publisher', 'myrmex'))
     actions: list[Any] = []
     for node in graph:
         if node.ros:
@@ -65,6 +75,8 @@ def generate_launch_description(**defaults: str) -> Any:
                                   'description': description}
         if name == 'hardware':
             kwargs['choices'] = list(HARDWARE_CHOICES)
+        if name == 'state_publisher':
+            kwargs['choices'] = list(STATE_PUBLISHERS)
         arguments.append(DeclareLaunchArgument(name, **kwargs))
 
     # As myrmex_launch does: discovery on this machine and a domain, unless the user chose.

@@ -56,6 +56,8 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--record', default=None, metavar='DIR',
                         help='record every topic into a bag at DIR')
     parser.add_argument('--no-control', action='store_true', help='hardware nodes only')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='also start the Foxglove WebSocket server (ws://127.0.0.1:8765)')
     parser.add_argument('--list', action='store_true', help='print the graph and exit')
     args = parser.parse_args(argv)
     words = list(args.words)
@@ -116,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             node, param, value = parse_override(text)
             overrides.setdefault(node, {})[param] = value
         nodes = build_graph(args.hardware, args.namespace, args.scenario, overrides=overrides,
-                            control=not args.no_control)
+                            control=not args.no_control, foxglove=args.foxglove)
     except ValueError as exc:
         sys.stderr.write(f'myrmex_launch: {exc}\n')
         return 2

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>myrmex_viz</name>
+  <version>0.1.0</version>
+  <description>Foxglove WebSocket server node, Foxglove layout and RViz config of Myrmex.</description>
+  <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_python</buildtool_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>myrmex_ros_util</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
