@@ -13,16 +13,22 @@ from myrmex_control.leg_odometry import LegOdometry, OdometryConfig, yaw_of
 import myrmex_kinematics as mk
 
 MODEL = mk.load_model()
-FEET_WORLD = MODEL.p_base_foot_stand + np.array([0.0, 0.0, 0.0])
+ZERO = np.zeros(3)
 
 
-def body_pose(t: float, speed: float, turn: float, yaw0: float) -> tuple[np.ndarray, np.ndarray]:
-    """A body walking an arc with a small roll/pitch sway: position (world) and attitude."""
+def body_pose(t: float, speed: float, turn: float,
+              yaw0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A body walking with a small roll/pitch sway while turning at ``turn`` rad/s: position
+    (world), attitude, and the angular velocity in the body frame (from the Euler rates)."""
+    roll, droll = 0.03 * math.sin(2 * t), 0.06 * math.cos(2 * t)
+    pitch, dpitch = 0.02 * math.cos(2 * t), -0.04 * math.sin(2 * t)
     yaw = yaw0 + turn * t
     p = np.array([speed * t * math.cos(yaw0), speed * t * math.sin(yaw0),
                   0.1 + 0.005 * math.sin(3 * t)])
-    R = mk.rotation_from_rpy(0.03 * math.sin(2 * t), 0.02 * math.cos(2 * t), yaw)
-    return p, R
+    sr, cr, sp, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
+    omega = np.array([droll - sp * turn, cr * dpitch + sr * cp * turn,
+                      -sr * dpitch + cr * cp * turn])
+    return p, mk.rotation_from_rpy(roll, pitch, yaw), omega
 
 
 def feet_in_body(p: np.ndarray, R: np.ndarray, feet_world: np.ndarray) -> np.ndarray:
@@ -32,26 +38,27 @@ def feet_in_body(p: np.ndarray, R: np.ndarray, feet_world: np.ndarray) -> np.nda
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.0, 0.2), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi))
 def test_planted_feet_give_the_path_back(speed: float, turn: float, yaw0: float) -> None:
-    """A tripod gait whose planted feet never move in the world: the odometry equals the
-    true displacement (in the start heading's frame) to rounding."""
+    """A tripod gait whose planted feet never move in the world, the heading integrated from
+    the gyro: the odometry equals the true displacement (in the start heading's frame) to
+    rounding, the heading to the trapezoid rule's error."""
     odo = LegOdometry()
     dt = 0.01
     feet_world = np.zeros((6, 3))
-    p0, R0 = body_pose(0.0, speed, turn, yaw0)
+    p0, R0, _ = body_pose(0.0, speed, turn, yaw0)
     feet_world[:] = (R0 @ MODEL.p_base_foot_stand.T).T + p0
     tripods = (np.array([1, 0, 1, 0, 1, 0], bool), np.array([0, 1, 0, 1, 0, 1], bool))
     for k in range(301):
         t = k * dt
-        p, R = body_pose(t, speed, turn, yaw0)
+        p, R, omega = body_pose(t, speed, turn, yaw0)
         stance = tripods[(k // 50) % 2]
         planted = stance.copy()
         if k > 0 and k % 50 == 0:  # the swing tripod lands below its hips, both are down
             feet_world[stance] = ((R @ MODEL.p_base_foot_stand.T).T + p)[stance]
             planted[:] = True
-        step = odo.update(t, feet_in_body(p, R, feet_world), R, planted)
+        step = odo.update(t, feet_in_body(p, R, feet_world), R, omega, planted)
     truth = mk.frames.rot_z(-yaw_of(R0)) @ (p - p0)
-    assert np.allclose(step.position, truth, atol=1e-9)
-    assert abs(yaw_of(step.rotation) - turn * 3.0) < 1e-9
+    assert abs(yaw_of(step.rotation) - turn * 3.0) < 1e-6
+    assert np.allclose(step.position, truth, atol=1e-6)
     assert step.used.sum() >= 3
 
 
@@ -66,7 +73,7 @@ def test_a_slipping_foot_is_left_out() -> None:
         p = np.array([0.001 * k, 0.0, 0.1])
         world = feet_world.copy()
         world[2, 0] -= 0.005 * k
-        step = odo.update(0.01 * k, feet_in_body(p, R, world), R, planted)
+        step = odo.update(0.01 * k, feet_in_body(p, R, world), R, ZERO, planted)
     assert np.allclose(step.position, [0.01, 0.0, 0.0], atol=1e-12)
     assert step.slipped.tolist() == [False, False, True, False, False, False]
     assert step.used.tolist() == [True, True, False, True, False, False]
@@ -76,12 +83,12 @@ def test_no_planted_foot_holds_the_pose_and_a_gap_restarts_the_feet() -> None:
     odo = LegOdometry(OdometryConfig(max_dt=0.5))
     R = np.eye(3)
     feet = MODEL.p_base_foot_stand
-    odo.update(0.0, feet, R, np.ones(6, bool))
-    step = odo.update(0.01, feet - [0.01, 0, 0], R, np.zeros(6, bool))
+    odo.update(0.0, feet, R, ZERO, np.ones(6, bool))
+    step = odo.update(0.01, feet - [0.01, 0, 0], R, ZERO, np.zeros(6, bool))
     assert np.allclose(step.position, 0.0) and not step.used.any()
-    step = odo.update(2.0, feet - [0.05, 0, 0], R, np.ones(6, bool))
+    step = odo.update(2.0, feet - [0.05, 0, 0], R, ZERO, np.ones(6, bool))
     assert np.allclose(step.position, 0.0)  # 2 s gap: no step across it
-    step = odo.update(2.01, feet - [0.06, 0, 0], R, np.ones(6, bool))
+    step = odo.update(2.01, feet - [0.06, 0, 0], R, ZERO, np.ones(6, bool))
     assert np.allclose(step.position, [0.01, 0, 0])
 
 
@@ -91,6 +98,14 @@ def test_stated_position_variance_grows_with_the_distance() -> None:
     R = np.eye(3)
     feet = MODEL.p_base_foot_stand
     for k in range(101):
-        step = odo.update(0.01 * k, feet - [0.005 * k, 0, 0], R, np.ones(6, bool))
+        step = odo.update(0.01 * k, feet - [0.005 * k, 0, 0], R, ZERO, np.ones(6, bool))
     assert step.distance == np.float64(0.5) or abs(step.distance - 0.5) < 1e-12
     assert abs(step.position_variance(config) - (0.001 ** 2 + (0.03 * 0.5) ** 2)) < 1e-15
+
+
+def test_heading_from_the_imu_yaw_is_relative_to_the_first() -> None:
+    odo = LegOdometry(OdometryConfig(heading='imu'))
+    feet = MODEL.p_base_foot_stand
+    odo.update(0.0, feet, mk.rotation_from_rpy(0.0, 0.0, 1.0), ZERO, np.ones(6, bool))
+    step = odo.update(0.01, feet, mk.rotation_from_rpy(0.1, 0.0, 1.2), ZERO, np.ones(6, bool))
+    assert abs(yaw_of(step.rotation) - 0.2) < 1e-12

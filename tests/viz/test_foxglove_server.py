@@ -133,8 +133,8 @@ def run_client(rclpy_context: Any, coroutine: Any) -> dict[str, Any]:
         return future.result()  # type: ignore[no-any-return]
 
 
-def test_client_gets_urdf_and_transforms_and_cannot_publish(launch_nodes: Any,
-                                                            rclpy_context: Any) -> None:
+def test_client_gets_urdf_and_transforms_and_cannot_publish(
+        launch_nodes: Any, rclpy_context: Any, record_property: Any) -> None:
     from geometry_msgs.msg import Twist
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import String
@@ -173,8 +173,7 @@ def test_client_gets_urdf_and_transforms_and_cannot_publish(launch_nodes: Any,
     assert not heard, 'a client message reached the graph'
     assert not probe.get_publishers_info_by_topic('/cmd_vel')
     assert result['status'], 'the refused advertise was not reported to the client'
-    for topic in topics:
-        print(f'{topic}: first message {result["first"][topic][0]:.3f} s after connecting')
+    record_property('first_message_s', {t: round(result['first'][t][0], 3) for t in topics})
 
 
 def test_client_publish_when_allowed(launch_nodes: Any, rclpy_context: Any) -> None:

@@ -11,5 +11,7 @@ leg_odometry:
     drift_per_metre: 0.03     # stated position stddev gained per metre walked
     position_stddev: 0.001    # m
     velocity_stddev: 0.01     # m/s
+    heading: gyro             # gyro (integrated yaw rate) | imu (the IMU yaw)
+    heading_drift_per_metre: 0.035  # rad of stated yaw stddev per metre (gyro)
     input_timeout: 0.5        # s
     diagnostics_period: 1.0   # s

@@ -15,11 +15,17 @@ too little load.
 
 ``odom`` is the frame of the body's first pose with roll and pitch taken out: origin at the
 first ``base_link`` position, z up, x along the first heading. Roll and pitch are the
-IMU's; yaw is the IMU's, less its first value.
+IMU's. The heading is, by default (``heading: gyro``), the integral of the yaw rate
+``ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ`` of the IMU's bias-corrected gyro (trapezoids
+between samples): the fusion's absolute yaw leans on the magnetometer and, in the
+simulator, still turned 16° in the first 3 s after start while the body stood still
+(docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
+value instead, for a calibrated magnetometer.
 
 Covariance (stated, not estimated): position standard deviation
 ``sqrt(σ0² + (drift_per_metre · s)²)`` on x, y and z, with ``s`` the path length so far;
-orientation from the IMU's own covariance.
+roll and pitch from the IMU's own covariance; yaw ``heading_drift_per_metre · s`` with the
+integrated heading, the IMU's with ``heading: imu``.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from myrmex_kinematics.frames import rot_z
+from myrmex_kinematics.frames import rotation_from_rpy, rpy_from_rotation
 
 __all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'yaw_of']
 
@@ -55,6 +61,8 @@ class OdometryConfig:
         velocity_stddev: stated standard deviation of the linear velocity, m/s.
         max_dt: s; a longer gap between samples (or a backwards one) starts the feet over
             without a step.
+        heading: ``gyro`` (integrated yaw rate) or ``imu`` (the IMU's yaw).
+        heading_drift_per_metre: stated yaw standard deviation gained per metre, rad.
     """
 
     slip_tolerance: float = 0.002
@@ -62,6 +70,8 @@ class OdometryConfig:
     position_stddev: float = 0.001
     velocity_stddev: float = 0.01
     max_dt: float = 0.5
+    heading: str = 'gyro'
+    heading_drift_per_metre: float = 0.035
 
 
 @dataclass(frozen=True)
@@ -105,23 +115,39 @@ class LegOdometry:
         self.position = np.zeros(3)
         self.distance = 0.0
         self._yaw0: float | None = None
+        self._yaw = 0.0
+        self._yaw_rate = 0.0
         self._prev: tuple[float, FloatArray, FloatArray, BoolArray] | None = None
 
+    def _heading(self, t: float, R_world_base: FloatArray, omega_base: FloatArray) -> float:
+        roll, pitch, yaw = rpy_from_rotation(R_world_base)
+        if self.config.heading == 'imu':
+            if self._yaw0 is None:
+                self._yaw0 = yaw
+            return yaw - self._yaw0
+        w = np.asarray(omega_base, dtype=float)
+        rate = (math.sin(roll) * w[1] + math.cos(roll) * w[2]) / math.cos(pitch)
+        prev = self._prev
+        if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
+            self._yaw += 0.5 * (self._yaw_rate + rate) * (t - prev[0])
+        self._yaw_rate = rate
+        return self._yaw
+
     def update(self, t: float, p_base_foot: FloatArray, R_world_base: FloatArray,
-               planted: BoolArray) -> OdometryStep:
+               omega_base: FloatArray, planted: BoolArray) -> OdometryStep:
         """One joint sample.
 
         Args:
             t: sample time, s.
             p_base_foot: (6, 3) foot positions in ``base_link`` (``fk`` of the joints), m.
             R_world_base: attitude of ``base_link`` from the IMU (3, 3).
+            omega_base: angular velocity of ``base_link`` from the IMU (3,), rad/s.
             planted: (6,) feet on the ground and loaded at this sample.
         """
         feet = np.asarray(p_base_foot, dtype=float).reshape(6, 3)
         planted = np.asarray(planted, dtype=bool).reshape(6) & np.all(np.isfinite(feet), axis=1)
-        if self._yaw0 is None:
-            self._yaw0 = yaw_of(R_world_base)
-        R = rot_z(-self._yaw0) @ np.asarray(R_world_base, dtype=float)
+        roll, pitch, _ = rpy_from_rotation(R_world_base)
+        R = rotation_from_rpy(roll, pitch, self._heading(t, R_world_base, omega_base))
         used = np.zeros(6, dtype=bool)
         slipped = np.zeros(6, dtype=bool)
         velocity = np.zeros(3)

@@ -43,6 +43,11 @@ PARAMS = ParamTable([
     ParamSpec('base_frame', 'base_link', 'frame id of the body', read_only=True),
     ParamSpec('publish_tf', True, 'also publish odom_frame -> base_frame on tf',
               read_only=True),
+    ParamSpec('heading', 'gyro', 'heading source: gyro (integrated IMU yaw rate) or imu (the '
+              'IMU yaw, for a calibrated magnetometer)', choices=('gyro', 'imu'),
+              read_only=True),
+    ParamSpec('heading_drift_per_metre', 0.035, 'stated yaw standard deviation gained per '
+              'metre walked with heading: gyro, rad (0.035 rad = 2 deg)', range=(0.0, 1.0)),
     ParamSpec('slip_tolerance', 0.002, 'm per joint sample: a planted foot whose step differs '
               'from the median of the planted feet by more is left out', range=(1e-5, 0.1)),
     ParamSpec('min_contact_force', 2.0, 'N: a stance foot whose gait/foot_contacts force is '
@@ -69,7 +74,9 @@ IMU_BUFFER = 50  # imu/data samples kept to find the one nearest a joint sample 
 
 
 def config_from(values: Any) -> OdometryConfig:
-    return OdometryConfig(slip_tolerance=float(values['slip_tolerance']),
+    return OdometryConfig(heading=str(values['heading']),
+                          heading_drift_per_metre=float(values['heading_drift_per_metre']),
+                          slip_tolerance=float(values['slip_tolerance']),
                           drift_per_metre=float(values['drift_per_metre']),
                           position_stddev=float(values['position_stddev']),
                           velocity_stddev=float(values['velocity_stddev']))
@@ -84,7 +91,8 @@ class LegOdometryNode(Node):
         self.model = mk.load_model()
         self.odometry = LegOdometry(config_from(self.params.values))
         self.q = np.full(18, math.nan)
-        self.imu: deque[tuple[float, np.ndarray, list[float]]] = deque(maxlen=IMU_BUFFER)
+        self.imu: deque[tuple[float, np.ndarray, np.ndarray, list[float]]] = deque(
+            maxlen=IMU_BUFFER)
         self.swing = np.zeros(6, dtype=bool)
         self.contacts: tuple[float, np.ndarray] | None = None
         self.counts = {'steps': 0, 'refused': 0, 'slipped_feet': 0, 'no_support': 0}
@@ -125,7 +133,12 @@ class LegOdometryNode(Node):
         if not math.isfinite(norm) or norm < 0.5:
             self.refuse('imu/data orientation is not a unit quaternion')
             return
-        self.imu.append((stamp_s(msg.header), quat_to_matrix(q / norm),
+        w = msg.angular_velocity
+        omega = np.array([w.x, w.y, w.z], dtype=float)
+        if not np.all(np.isfinite(omega)):
+            self.refuse('imu/data angular velocity is not finite')
+            return
+        self.imu.append((stamp_s(msg.header), quat_to_matrix(q / norm), omega,
                          list(msg.orientation_covariance)))
 
     def on_swing(self, msg: JointState) -> None:
@@ -140,13 +153,13 @@ class LegOdometryNode(Node):
                     force[i] = f
         self.contacts = (stamp_s(msg.header), force)
 
-    def attitude_at(self, t: float) -> tuple[np.ndarray, list[float]] | None:
+    def attitude_at(self, t: float) -> tuple[np.ndarray, np.ndarray, list[float]] | None:
         if not self.imu:
             return None
-        stamp, R, cov = min(self.imu, key=lambda s: abs(s[0] - t))
+        stamp, R, omega, cov = min(self.imu, key=lambda s: abs(s[0] - t))
         if abs(stamp - t) > float(self.params['imu_max_age']):
             return None
-        return R, cov
+        return R, omega, cov
 
     def planted(self, t: float) -> np.ndarray:
         stance = ~self.swing
@@ -171,8 +184,8 @@ class LegOdometryNode(Node):
         if attitude is None:
             self.refuse(f'no imu/data within {self.params["imu_max_age"]} s of {t:.3f} s')
             return
-        R, imu_cov = attitude
-        step = self.odometry.update(t, mk.fk(self.model, self.q.reshape(6, 3)), R,
+        R, omega, imu_cov = attitude
+        step = self.odometry.update(t, mk.fk(self.model, self.q.reshape(6, 3)), R, omega,
                                     self.planted(t))
         self.counts['steps'] += 1
         self.counts['slipped_feet'] += int(step.slipped.sum())
@@ -193,6 +206,8 @@ class LegOdometryNode(Node):
         cov = np.zeros((6, 6))
         cov[0, 0] = cov[1, 1] = cov[2, 2] = step.position_variance(config)
         cov[3:, 3:] = np.asarray(imu_cov, dtype=float).reshape(3, 3)
+        if config.heading == 'gyro':  # the integrated heading: the stated yaw drift per metre
+            cov[5, 5] = (config.heading_drift_per_metre * step.distance) ** 2
         odom.pose.covariance = [float(v) for v in cov.ravel()]
         v = odom.twist.twist.linear
         v.x, v.y, v.z = (float(x) for x in step.velocity)

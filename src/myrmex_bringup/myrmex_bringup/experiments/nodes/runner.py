@@ -52,7 +52,6 @@ def graph_for(scenario: str, sim: Mapping[str, Any], overrides: Mapping[str, Map
     # and the planner ticks on the sim's samples, which come in bursts after each stop.
     merged.setdefault('gait_planner', {}).setdefault('tick_source', 'joint_states')
     nodes = build_graph('sim', namespace, scenario, overrides=merged)
-    nodes = [n for n in nodes if n.name != 'description_publisher']
     if not gait:
         nodes = [n for n in nodes if n.name != 'gait_planner']
     if truth_attitude:
