@@ -65,7 +65,7 @@ def test_planted_feet_give_the_path_back(speed: float, turn: float, yaw0: float)
 def test_a_slipping_foot_is_left_out() -> None:
     """Four planted feet, one sliding 5 mm per sample backwards: the step is that of the
     other three and the slipping foot is reported."""
-    odo = LegOdometry(OdometryConfig(slip_tolerance=0.002))
+    odo = LegOdometry(OdometryConfig(slip_speed=0.2))
     planted = np.array([1, 1, 1, 1, 0, 0], bool)
     feet_world = MODEL.p_base_foot_stand + np.array([0.0, 0.0, 0.1])
     R = np.eye(3)
@@ -109,3 +109,15 @@ def test_heading_from_the_imu_yaw_is_relative_to_the_first() -> None:
     odo.update(0.0, feet, mk.rotation_from_rpy(0.0, 0.0, 1.0), ZERO, np.ones(6, bool))
     step = odo.update(0.01, feet, mk.rotation_from_rpy(0.1, 0.0, 1.2), ZERO, np.ones(6, bool))
     assert abs(yaw_of(step.rotation) - 0.2) < 1e-12
+
+
+def test_a_gyro_bias_is_learnt_while_standing() -> None:
+    """Standing on six still feet with a 0.01 rad/s yaw-rate bias: the bias is learnt, and
+    the heading stays within the bias's first time constants' worth of drift."""
+    odo = LegOdometry(OdometryConfig(bias_time=0.5))
+    feet = MODEL.p_base_foot_stand
+    for k in range(501):
+        step = odo.update(0.01 * k, feet, np.eye(3), np.array([0.0, 0.0, 0.01]),
+                          np.ones(6, bool))
+    assert abs(odo.yaw_rate_bias - 0.01) < 1e-6
+    assert abs(yaw_of(step.rotation)) < 0.01 * 0.5 * 1.1

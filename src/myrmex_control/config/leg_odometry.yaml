@@ -4,7 +4,7 @@ leg_odometry:
     odom_frame: odom
     base_frame: base_link
     publish_tf: true
-    slip_tolerance: 0.002     # m per joint sample, from the median step of the planted feet
+    slip_speed: 0.02          # m/s from the median velocity of the planted feet: slipping
     min_contact_force: 2.0    # N on gait/foot_contacts for a stance foot to count as planted
     contact_max_age: 0.05     # s
     imu_max_age: 0.05         # s
@@ -12,6 +12,7 @@ leg_odometry:
     position_stddev: 0.001    # m
     velocity_stddev: 0.01     # m/s
     heading: gyro             # gyro (integrated yaw rate) | imu (the IMU yaw)
+    bias_time: 0.5            # s, yaw-rate bias learnt while standing still on six feet
     heading_drift_per_metre: 0.035  # rad of stated yaw stddev per metre (gyro)
     input_timeout: 0.5        # s
     diagnostics_period: 1.0   # s

@@ -8,17 +8,20 @@ body and turned into the world by the IMU attitude:
 
 for every foot i planted at both samples (``p_i`` = ``fk(model, q)``, in ``base_link``;
 ``R`` = attitude of ``base_link`` in ``odom``). The step is the mean over the planted feet
-that agree with their median within ``slip_tolerance``; a foot further off is slipping (or
-not yet loaded) and is left out of that step. Which feet are planted is the caller's
-decision: the stance set of the gait planner, less the feet whose contact estimate reports
-too little load.
+whose step agrees with the median step within ``slip_speed · Δt``; a foot further off is
+slipping, or touches the ground elsewhere than at its tip, and is left out of that step.
+Which feet are planted is the caller's decision: the stance set of the gait planner, less
+the feet whose contact estimate reports too little load.
 
 ``odom`` is the frame of the body's first pose with roll and pitch taken out: origin at the
 first ``base_link`` position, z up, x along the first heading. Roll and pitch are the
 IMU's. The heading is, by default (``heading: gyro``), the integral of the yaw rate
 ``ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ`` of the IMU's bias-corrected gyro (trapezoids
-between samples): the fusion's absolute yaw leans on the magnetometer and, in the
-simulator, still turned 16° in the first 3 s after start while the body stood still
+between samples), less a yaw-rate bias learnt whenever the robot stands still on six
+feet (a zero-velocity update: the feet do not move in the body, so the body does not turn;
+first-order filter of time constant ``bias_time``). The fusion's absolute yaw leans on the
+magnetometer and, in the simulator, still turned 16° in the first 3 s after start while
+the body stood still; its bias-corrected gyro still drifted 0.1°/s then
 (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
 value instead, for a calibrated magnetometer.
 
@@ -54,23 +57,25 @@ class OdometryConfig:
     """Numbers of the odometry.
 
     Attributes:
-        slip_tolerance: m per step; a planted foot whose step differs from the median of
-            the planted feet by more is left out of that step.
+        slip_speed: m/s; a planted foot whose velocity differs from the median of the
+            planted feet by more is left out of that step.
         drift_per_metre: stated position standard deviation gained per metre walked.
         position_stddev: stated position standard deviation at the start, m.
         velocity_stddev: stated standard deviation of the linear velocity, m/s.
         max_dt: s; a longer gap between samples (or a backwards one) starts the feet over
             without a step.
         heading: ``gyro`` (integrated yaw rate) or ``imu`` (the IMU's yaw).
+        bias_time: s, time constant of the yaw-rate bias learnt while standing still.
         heading_drift_per_metre: stated yaw standard deviation gained per metre, rad.
     """
 
-    slip_tolerance: float = 0.002
+    slip_speed: float = 0.02
     drift_per_metre: float = 0.03
     position_stddev: float = 0.001
     velocity_stddev: float = 0.01
     max_dt: float = 0.5
     heading: str = 'gyro'
+    bias_time: float = 0.5
     heading_drift_per_metre: float = 0.035
 
 
@@ -117,9 +122,11 @@ class LegOdometry:
         self._yaw0: float | None = None
         self._yaw = 0.0
         self._yaw_rate = 0.0
+        self.yaw_rate_bias = 0.0
         self._prev: tuple[float, FloatArray, FloatArray, BoolArray] | None = None
 
-    def _heading(self, t: float, R_world_base: FloatArray, omega_base: FloatArray) -> float:
+    def _heading(self, t: float, R_world_base: FloatArray, omega_base: FloatArray,
+                 feet: FloatArray, planted: BoolArray) -> float:
         roll, pitch, yaw = rpy_from_rotation(R_world_base)
         if self.config.heading == 'imu':
             if self._yaw0 is None:
@@ -129,7 +136,13 @@ class LegOdometry:
         rate = (math.sin(roll) * w[1] + math.cos(roll) * w[2]) / math.cos(pitch)
         prev = self._prev
         if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
-            self._yaw += 0.5 * (self._yaw_rate + rate) * (t - prev[0])
+            dt = t - prev[0]
+            still = (planted.all() and prev[3].all()
+                     and float(np.abs(feet - prev[2]).max()) < self.config.slip_speed * dt)
+            if still:
+                gain = min(1.0, dt / self.config.bias_time)
+                self.yaw_rate_bias += gain * (rate - self.yaw_rate_bias)
+            self._yaw += (0.5 * (self._yaw_rate + rate) - self.yaw_rate_bias) * dt
         self._yaw_rate = rate
         return self._yaw
 
@@ -147,7 +160,8 @@ class LegOdometry:
         feet = np.asarray(p_base_foot, dtype=float).reshape(6, 3)
         planted = np.asarray(planted, dtype=bool).reshape(6) & np.all(np.isfinite(feet), axis=1)
         roll, pitch, _ = rpy_from_rotation(R_world_base)
-        R = rotation_from_rpy(roll, pitch, self._heading(t, R_world_base, omega_base))
+        R = rotation_from_rpy(roll, pitch,
+                              self._heading(t, R_world_base, omega_base, feet, planted))
         used = np.zeros(6, dtype=bool)
         slipped = np.zeros(6, dtype=bool)
         velocity = np.zeros(3)
@@ -158,7 +172,8 @@ class LegOdometry:
             if np.any(both):
                 steps = (R0 @ feet0[both].T - R @ feet[both].T).T
                 median = np.median(steps, axis=0)
-                agree = np.linalg.norm(steps - median, axis=1) <= self.config.slip_tolerance
+                tolerance = self.config.slip_speed * (t - t0)
+                agree = np.linalg.norm(steps - median, axis=1) <= tolerance
                 idx = np.flatnonzero(both)
                 used[idx[agree]] = True
                 slipped[idx[~agree]] = True

@@ -46,10 +46,12 @@ PARAMS = ParamTable([
     ParamSpec('heading', 'gyro', 'heading source: gyro (integrated IMU yaw rate) or imu (the '
               'IMU yaw, for a calibrated magnetometer)', choices=('gyro', 'imu'),
               read_only=True),
+    ParamSpec('bias_time', 0.5, 's: time constant of the yaw-rate bias learnt while the robot '
+              'stands still on six feet', range=(0.01, 100.0)),
     ParamSpec('heading_drift_per_metre', 0.035, 'stated yaw standard deviation gained per '
               'metre walked with heading: gyro, rad (0.035 rad = 2 deg)', range=(0.0, 1.0)),
-    ParamSpec('slip_tolerance', 0.002, 'm per joint sample: a planted foot whose step differs '
-              'from the median of the planted feet by more is left out', range=(1e-5, 0.1)),
+    ParamSpec('slip_speed', 0.02, 'm/s: a planted foot whose velocity differs from the median '
+              'of the planted feet by more is left out of that step', range=(1e-4, 10.0)),
     ParamSpec('min_contact_force', 2.0, 'N: a stance foot whose gait/foot_contacts force is '
               'lower is not planted', range=(0.0, 100.0)),
     ParamSpec('contact_max_age', 0.05, 's: gait/foot_contacts older than this (from the joint '
@@ -74,9 +76,9 @@ IMU_BUFFER = 50  # imu/data samples kept to find the one nearest a joint sample 
 
 
 def config_from(values: Any) -> OdometryConfig:
-    return OdometryConfig(heading=str(values['heading']),
+    return OdometryConfig(heading=str(values['heading']), bias_time=float(values['bias_time']),
                           heading_drift_per_metre=float(values['heading_drift_per_metre']),
-                          slip_tolerance=float(values['slip_tolerance']),
+                          slip_speed=float(values['slip_speed']),
                           drift_per_metre=float(values['drift_per_metre']),
                           position_stddev=float(values['position_stddev']),
                           velocity_stddev=float(values['velocity_stddev']))
@@ -241,6 +243,8 @@ class LegOdometryNode(Node):
         values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
         if self.last is not None:
             values.append(KeyValue(key='distance_m', value=f'{self.last.distance:.4f}'))
+            values.append(KeyValue(key='yaw_rate_bias_rad_s',
+                                   value=f'{self.odometry.yaw_rate_bias:.5f}'))
             values.append(KeyValue(key='planted_used', value=''.join(
                 str(i + 1) for i in range(6) if self.last.used[i])))
         status = DiagnosticStatus(level=level, name='leg_odometry', hardware_id='myrmex',
