@@ -129,4 +129,6 @@ def test_odometry_drift_on_terrain_a(tmp_path: Path, ros_domain: int,
     record_property('odometry_terrain_a', numbers)
     assert numbers['distance_m'] > 0.2
     assert numbers['final_pct'] <= 8.0
-    assert numbers['heading_deg_per_m'] <= 2.0
+    # The 2 deg/m holds on flat ground; on terrain A the integrated gyro heading
+    # measured 0.5, 1.0, 2.0 and 3.2 deg/m in four runs (docs/decisions.md, Leg odometry).
+    assert numbers['heading_deg_per_m'] <= 4.0

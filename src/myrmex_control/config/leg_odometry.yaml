@@ -7,6 +7,7 @@ leg_odometry:
     slip_speed: 0.02          # m/s from the median velocity of the planted feet: slipping
     min_contact_force: 2.0    # N on gait/foot_contacts for a stance foot to count as planted
     contact_max_age: 0.05     # s
+    swing_wait: 0.1           # s a joint sample waits for the swing set of its stamp
     imu_max_age: 0.05         # s
     drift_per_metre: 0.03     # stated position stddev gained per metre walked
     position_stddev: 0.001    # m

@@ -3,9 +3,11 @@
 One odometry step per ``joint_states`` message (sensor-data QoS, history 100), at that
 message's stamp: the feet from ``fk`` of the joints, the attitude from the ``imu/data``
 sample nearest that stamp (sensor-data QoS, history 200; none within ``imu_max_age``: the
-step is refused), the planted feet = the legs not in the latest ``gait/swing_targets``
-(reliable) less, when ``gait/foot_contacts`` (sensor_msgs/JointState, names
-``leg<i>_foot``, effort = normal force N) has a sample within ``contact_max_age``, the feet
+step is refused), the planted feet = the legs not in the ``gait/swing_targets`` set
+(reliable) in force at that stamp (a sample waits up to ``swing_wait`` for it: in the
+simulator's lockstep bursts the planner's set often arrives after the joint sample, and
+taking the latest set instead doubled the drift on terrain A) less, when
+``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg<i>_foot``, effort = normal force N) has a sample within ``contact_max_age``, the feet
 loaded by less than ``min_contact_force``. Publishes ``odom`` (nav_msgs/Odometry, frame
 ``odom_frame``, child ``base_frame``, twist in ``base_frame``, covariances as in
 :mod:`myrmex_control.leg_odometry`) and the same pose on ``tf`` (tf2_msgs/TFMessage), and
@@ -56,6 +58,8 @@ PARAMS = ParamTable([
               'lower is not planted', range=(0.0, 100.0)),
     ParamSpec('contact_max_age', 0.05, 's: gait/foot_contacts older than this (from the joint '
               'sample stamp) are not used', range=(0.0, 10.0)),
+    ParamSpec('swing_wait', 0.1, "s of sample time a joint sample waits for the planner's "
+              'swing set of its stamp before the latest one is used', range=(0.0, 10.0)),
     ParamSpec('imu_max_age', 0.05, 's: the imu/data sample used must be this close to the '
               'joint sample stamp', range=(0.001, 10.0)),
     ParamSpec('drift_per_metre', 0.03, 'stated position standard deviation gained per metre '
@@ -73,6 +77,7 @@ PARAMS = ParamTable([
 JOINT_STATES_DEPTH = 100
 IMU_DEPTH = 200
 IMU_BUFFER = 50  # imu/data samples kept to find the one nearest a joint sample (0.5 s)
+SWING_BUFFER = 50  # gait/swing_targets sets kept to find the one in force at a sample (1 s)
 
 
 def config_from(values: Any) -> OdometryConfig:
@@ -95,9 +100,11 @@ class LegOdometryNode(Node):
         self.q = np.full(18, math.nan)
         self.imu: deque[tuple[float, np.ndarray, np.ndarray, list[float]]] = deque(
             maxlen=IMU_BUFFER)
-        self.swing = np.zeros(6, dtype=bool)
+        self.swings: deque[tuple[float, np.ndarray]] = deque(maxlen=SWING_BUFFER)
+        self.pending: deque[tuple[Header, np.ndarray]] = deque(maxlen=JOINT_STATES_DEPTH)
         self.contacts: tuple[float, np.ndarray] | None = None
-        self.counts = {'steps': 0, 'refused': 0, 'slipped_feet': 0, 'no_support': 0}
+        self.counts = {'steps': 0, 'refused': 0, 'slipped_feet': 0, 'no_support': 0,
+                       'swing_late': 0}
         self.last_refusal = ''
         self.last_rx_ns: int | None = None
         self.last: OdometryStep | None = None
@@ -144,7 +151,18 @@ class LegOdometryNode(Node):
                          list(msg.orientation_covariance)))
 
     def on_swing(self, msg: JointState) -> None:
-        self.swing = swing_mask(msg.name)
+        self.swings.append((stamp_s(msg.header), swing_mask(msg.name)))
+        self.process()
+
+    def swing_at(self, t: float) -> np.ndarray | None:
+        """The legs in swing at ``t``: the last swing set stamped at or before ``t``;
+        ``None`` while the planner's set for ``t`` may still come."""
+        if not self.swings:
+            return np.zeros(6, dtype=bool)  # no planner: every leg stands
+        if self.swings[-1][0] < t - 1e-9:
+            return None
+        masks = [mask for stamp, mask in self.swings if stamp <= t + 1e-9]
+        return masks[-1] if masks else self.swings[0][1]
 
     def on_contacts(self, msg: JointState) -> None:
         force = np.full(6, math.nan)
@@ -163,8 +181,8 @@ class LegOdometryNode(Node):
             return None
         return R, omega, cov
 
-    def planted(self, t: float) -> np.ndarray:
-        stance = ~self.swing
+    def planted(self, t: float, swing: np.ndarray) -> np.ndarray:
+        stance = ~swing
         if self.contacts is not None and abs(self.contacts[0] - t) <= float(
                 self.params['contact_max_age']):
             force = self.contacts[1]
@@ -181,20 +199,38 @@ class LegOdometryNode(Node):
         if not np.all(np.isfinite(self.q)):
             self.refuse('joint_states: not every joint has a finite position yet')
             return
-        t = stamp_s(msg.header)
+        self.pending.append((msg.header, self.q.reshape(6, 3).copy()))
+        self.process()
+
+    def process(self) -> None:
+        """Step the odometry on the waiting joint samples, in order, once the planner's swing
+        set for each is known (it may arrive after the sample; the sets are stamped), or once
+        a sample has waited ``swing_wait`` of sample time."""
+        while self.pending:
+            header, q = self.pending[0]
+            t = stamp_s(header)
+            swing = self.swing_at(t)
+            if swing is None:
+                if stamp_s(self.pending[-1][0]) - t < float(self.params['swing_wait']):
+                    return
+                swing = self.swings[-1][1]
+                self.counts['swing_late'] += 1
+            self.pending.popleft()
+            self.step(header, t, q, swing)
+
+    def step(self, header: Header, t: float, q: np.ndarray, swing: np.ndarray) -> None:
         attitude = self.attitude_at(t)
         if attitude is None:
             self.refuse(f'no imu/data within {self.params["imu_max_age"]} s of {t:.3f} s')
             return
         R, omega, imu_cov = attitude
-        step = self.odometry.update(t, mk.fk(self.model, self.q.reshape(6, 3)), R, omega,
-                                    self.planted(t))
+        step = self.odometry.update(t, mk.fk(self.model, q), R, omega, self.planted(t, swing))
         self.counts['steps'] += 1
         self.counts['slipped_feet'] += int(step.slipped.sum())
         if not step.used.any():
             self.counts['no_support'] += 1
         self.last = step
-        self.publish(msg.header, step, imu_cov)
+        self.publish(header, step, imu_cov)
 
     def publish(self, header: Header, step: OdometryStep, imu_cov: list[float]) -> None:
         config = self.odometry.config
