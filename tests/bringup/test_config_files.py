@@ -15,6 +15,9 @@ TABLES = {
     'gait_planner': 'myrmex_control.gait_params:TABLE',
     'posture_controller': 'myrmex_control.posture_params:TABLE',
     'description_publisher': 'myrmex_description.nodes.description_publisher:PARAMS',
+    'state_publisher': 'myrmex_description.nodes.state_publisher:PARAMS',
+    'leg_odometry': 'myrmex_control.nodes.odometry_node:PARAMS',
+    'foxglove_server': 'myrmex_viz.nodes.foxglove_server:PARAMS',
     'servo_bridge': 'myrmex_hw.nodes.servo_bridge_node:PARAMS',
     'imu_driver': 'myrmex_hw.nodes.imu_driver_node:PARAMS',
 }
@@ -27,7 +30,7 @@ def _table(node_name: str):
 
 @pytest.mark.parametrize('hardware', HARDWARE_CHOICES)
 def test_graph_parameters_pass_their_node_tables(hardware: str) -> None:
-    for node in build_graph(hardware):
+    for node in build_graph(hardware, foxglove=True):
         if not node.ros:
             continue
         table = _table(node.name)
@@ -40,7 +43,7 @@ def test_graph_parameters_pass_their_node_tables(hardware: str) -> None:
 
 @pytest.mark.parametrize('node_name', sorted(TABLES))
 def test_config_file_defaults_equal_the_table_defaults(node_name: str) -> None:
-    nodes = {n.name: n for h in HARDWARE_CHOICES for n in build_graph(h)}
+    nodes = {n.name: n for h in HARDWARE_CHOICES for n in build_graph(h, foxglove=True)}
     node = nodes[node_name]
     table = _table(node_name)
     bare = type(node)(node.package, node.executable, node.name, node.config)

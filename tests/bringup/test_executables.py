@@ -12,7 +12,8 @@ from myrmex_bringup.env import find_executable, node_env
 from myrmex_bringup.graph import NodeLaunch
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = tuple(sorted(path.parent.name for path in (REPO / 'src').glob('*/package.xml')))
+# The Python packages (src/tf2_msgs is a CMake interface package without executables).
+PACKAGES = tuple(sorted(path.parent.name for path in (REPO / 'src').glob('*/setup.py')))
 
 COMMANDS = {
     'myrmex_launch': ['--list'],
@@ -29,6 +30,9 @@ NODES = {
     'gait_planner': {},
     'posture_controller': {},
     'description_publisher': {},
+    'state_publisher': {},
+    'leg_odometry': {},
+    'foxglove_server': {'port': 0},
     'servo_bridge': {'protocol': 'mock'},
     'imu_driver': {'port': '/dev/null/no-such-port'},
 }

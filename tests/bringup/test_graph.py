@@ -11,7 +11,19 @@ from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
 def test_simulated_graph_is_the_sim_then_the_control_nodes() -> None:
     names = [n.name for n in build_graph('sim')]
     assert names == ['sim', 'imu_fusion', 'gait_planner', 'posture_controller',
-                     'description_publisher']
+                     'description_publisher', 'state_publisher', 'leg_odometry']
+
+
+def test_foxglove_and_robot_state_publisher_by_argument() -> None:
+    names = [n.name for n in build_graph('sim', foxglove=True)]
+    assert names[-1] == 'foxglove_server'
+    nodes = {n.name: n for n in build_graph('sim', state_publisher='robot_state_publisher')}
+    assert 'description_publisher' not in nodes and 'state_publisher' not in nodes
+    rsp = nodes['robot_state_publisher']
+    assert rsp.package == 'robot_state_publisher'
+    assert rsp.parameters['robot_description'].lstrip().startswith('<?xml')
+    with pytest.raises(ValueError, match='state_publisher must be one of'):
+        build_graph('sim', state_publisher='tf_from_nowhere')
 
 
 def test_sim_time_follows_the_hardware_choice() -> None:

@@ -7,8 +7,9 @@ step is refused), the planted feet = the legs not in the ``gait/swing_targets`` 
 (reliable) in force at that stamp (a sample waits up to ``swing_wait`` for it: in the
 simulator's lockstep bursts the planner's set often arrives after the joint sample, and
 taking the latest set instead doubled the drift on terrain A) less, when
-``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg<i>_foot``, effort = normal force N) has a sample within ``contact_max_age``, the feet
-loaded by less than ``min_contact_force``. Publishes ``odom`` (nav_msgs/Odometry, frame
+``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg<i>_foot``, effort = normal
+force N) has a sample within ``contact_max_age``, the feet loaded by less than
+``min_contact_force``. Publishes ``odom`` (nav_msgs/Odometry, frame
 ``odom_frame``, child ``base_frame``, twist in ``base_frame``, covariances as in
 :mod:`myrmex_control.leg_odometry`) and the same pose on ``tf`` (tf2_msgs/TFMessage), and
 ``/diagnostics`` every ``diagnostics_period``.

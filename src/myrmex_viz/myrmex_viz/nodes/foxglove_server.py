@@ -25,7 +25,7 @@ import threading
 from typing import Any
 
 import foxglove
-from foxglove.websocket import Capability, ChannelView, Client, ClientChannel
+from foxglove.websocket import Capability, ChannelView, Client, ClientChannel, ServerListener
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -70,7 +70,7 @@ def message_class(type_name: str) -> Any:
         raise SchemaNotFoundError(msg) from None
 
 
-class _Listener(foxglove.ServerListener):  # type: ignore[misc]
+class _Listener(ServerListener):
     """Server callbacks (they run on the server's threads): hand work to the node."""
 
     def __init__(self, node: FoxgloveServer) -> None:
