@@ -36,6 +36,9 @@ PARAM_TABLES = {
     'gait_planner': 'myrmex_control.gait_params:TABLE',
     'posture_controller': 'myrmex_control.posture_params:TABLE',
     'description_publisher': 'myrmex_description.nodes.description_publisher:PARAMS',
+    'state_publisher': 'myrmex_description.nodes.state_publisher:PARAMS',
+    'leg_odometry': 'myrmex_control.nodes.odometry_node:PARAMS',
+    'foxglove_server': 'myrmex_viz.nodes.foxglove_server:PARAMS',
     'servo_bridge': 'myrmex_hw.nodes.servo_bridge_node:PARAMS',
     'imu_driver': 'myrmex_hw.nodes.imu_driver_node:PARAMS',
 }
