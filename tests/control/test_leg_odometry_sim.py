@@ -117,7 +117,7 @@ def test_odometry_drift_on_flat_ground_and_the_bag_decodes(
     numbers = drift(bag)
     record_property('odometry_flat', numbers)
     assert numbers['distance_m'] > 0.4
-    # The target is 3 %: measured 1.9, 2.4, 2.8 and 3.2 % in four runs; the samples
+    # The target is 3 %: measured 1.9, 2.4, 2.8, 3.2 and 3.3 % in five runs; the samples
     # where every planted foot is refused as slipping lose about 1 % (docs/decisions.md).
     assert numbers['final_pct'] <= 4.0 and numbers['worst_pct'] <= 5.0
     assert numbers['heading_deg_per_m'] <= 2.0
@@ -132,5 +132,5 @@ def test_odometry_drift_on_terrain_a(tmp_path: Path, ros_domain: int,
     assert numbers['distance_m'] > 0.2
     assert numbers['final_pct'] <= 8.0
     # The 2 deg/m holds on flat ground; on terrain A the integrated gyro heading
-    # measured 0.5, 1.0, 1.9, 2.0 and 3.2 deg/m in five runs (docs/decisions.md).
+    # measured 0.5, 1.0, 1.7, 1.9, 2.0 and 3.2 deg/m in six runs (docs/decisions.md).
     assert numbers['heading_deg_per_m'] <= 4.0
