@@ -24,9 +24,6 @@ from myrmex_kinematics.frames import rot_z
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 SETTLE = 1.0
 DISTANCE = 0.5
-# rosbags 0.11.9 refuses the sim's foot-contact JointState messages ("CDR message size
-# mismatch"); that decode problem is being fixed separately, and then this set is emptied.
-ROSBAGS_KNOWN_FAILURES = {'/sim/foot_contacts'}
 
 
 def schedule(t: float) -> Setpoint:
@@ -99,8 +96,7 @@ def check_every_topic_decodes(bag: Path) -> set[str]:
     with Reader(bag) as reader:
         for connection, _, raw in reader.messages():
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
-            if connection.topic not in ROSBAGS_KNOWN_FAILURES:
-                store.deserialize_cdr(raw, connection.msgtype)
+            store.deserialize_cdr(raw, connection.msgtype)
     mcap_counts: dict[str, int] = {}
     for path in sorted(bag.glob('*.mcap')):
         with path.open('rb') as f:

@@ -1,4 +1,4 @@
-"""ros2msg schemas for the Foxglove server are the bag writer's, tf2_msgs included."""
+"""ros2msg schemas for the Foxglove server and the bag writer, tf2_msgs included."""
 
 from __future__ import annotations
 

@@ -19,17 +19,13 @@ from pathlib import Path
 import re
 import sys
 
+from myrmex_ros_util.schemas import SchemaNotFoundError, ros2msg_schema
+
 from .errors import TypeNotFoundError
 
 __all__ = ['full_definition', 'message_class', 'split_type_name', 'type_hash']
 
 _TYPE_RE = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$')
-# Field types at the start of a line, as rosbag2's message_definition_cache matches them.
-_FIELD_TYPE_RE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-_PRIMITIVES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
-_SEPARATOR = '=' * 80 + '\n'
 
 
 def split_type_name(type_name: str) -> tuple[str, str, str]:
@@ -62,22 +58,6 @@ def _interface_file(type_name: str, suffix: str) -> Path:
     raise TypeNotFoundError(msg)
 
 
-@lru_cache(maxsize=256)
-def _msg_text(type_name: str) -> str:
-    return _interface_file(type_name, '.msg').read_text(encoding='utf-8')
-
-
-def _dependencies(text: str, package: str) -> list[str]:
-    deps: set[str] = set()
-    for match in _FIELD_TYPE_RE.finditer(text):
-        field_type = match.group(1)
-        if field_type in _PRIMITIVES:
-            continue
-        deps.add(field_type if '/' in field_type else f'{package}/{field_type}')
-    return sorted(deps)
-
-
-@lru_cache(maxsize=256)
 def full_definition(type_name: str) -> str:
     """The concatenated ``ros2msg`` definition of ``type_name`` as rosbag2 writes it.
 
@@ -87,21 +67,10 @@ def full_definition(type_name: str) -> str:
     Raises:
         TypeNotFoundError: a ``.msg`` file of the type or a dependency is not installed.
     """
-    seen: set[str] = set()
-
-    def append(name: str, depth: int) -> str:
-        if depth <= 0:
-            msg = f'definition of {type_name} nests too deep'
-            raise TypeNotFoundError(msg)
-        text = _msg_text(name)
-        out = text
-        for dep in _dependencies(text, split_type_name(name)[0]):
-            if dep not in seen:
-                seen.add(dep)
-                out += '\n' + _SEPARATOR + f'MSG: {dep}\n' + append(dep, depth - 1)
-        return out
-
-    return append(type_name, 50)
+    try:
+        return ros2msg_schema(type_name)
+    except SchemaNotFoundError as exc:
+        raise TypeNotFoundError(str(exc)) from None
 
 
 @lru_cache(maxsize=256)

@@ -5,8 +5,8 @@ depends on, each after a line of 80 ``=`` and ``MSG: <pkg>/<Type>`` (depth first
 dependencies of one file in sorted order, each type once): what rosbag2 stores in an MCAP
 file and what Foxglove decodes CDR with. The ``.msg`` files are read from ``share/`` in
 ``AMENT_PREFIX_PATH`` and then in ``sys.prefix`` (where the PyPI wheels put theirs); no ROS
-package is imported. The bag writer's ``myrmex_bag.typesupport.full_definition`` produces
-the same text (a test checks it).
+package is imported. The bag writer (``myrmex_bag.typesupport.full_definition``) and the
+Foxglove server both take their schemas from here.
 """
 
 from __future__ import annotations
