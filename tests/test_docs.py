@@ -25,23 +25,13 @@ from typing import Any
 import pytest
 import yaml
 
+from support.params import PARAM_TABLES, param_table
+
 REPO = Path(__file__).resolve().parents[1]
 DOCS = sorted({*REPO.glob('*.md'), *REPO.glob('docs/**/*.md'), *REPO.glob('src/*/README*.md'),
                *REPO.glob('src/*/docs/**/*.md'), *REPO.glob('docker/*.md')})
 PROJECT_COMMANDS = ('make', 'myrmex_launch', 'experiments', 'myrmex_bag', 'posture_rerun',
                     'ros2', 'generate_urdf', 'python', 'scripts/rosenv')
-PARAM_TABLES = {
-    'sim': 'myrmex_sim.params:SIM_PARAMS',
-    'imu_fusion': 'myrmex_control.fusion_params:TABLE',
-    'gait_planner': 'myrmex_control.gait_params:TABLE',
-    'posture_controller': 'myrmex_control.posture_params:TABLE',
-    'description_publisher': 'myrmex_description.nodes.description_publisher:PARAMS',
-    'state_publisher': 'myrmex_description.nodes.state_publisher:PARAMS',
-    'leg_odometry': 'myrmex_control.nodes.odometry_node:PARAMS',
-    'foxglove_server': 'myrmex_viz.nodes.foxglove_server:PARAMS',
-    'servo_bridge': 'myrmex_hw.nodes.servo_bridge_node:PARAMS',
-    'imu_driver': 'myrmex_hw.nodes.imu_driver_node:PARAMS',
-}
 ROS_PARAMETERS = ('use_sim_time',)
 MENTION = 'mention: '  # an inline code span: required arguments may be left out
 PLACEHOLDER = re.compile(r'^(<.*>|[A-Z][A-Z0-9_]*|\.\.\.|…|X|N)$')
@@ -88,11 +78,6 @@ def experiment_names() -> set[str]:
     from myrmex_bringup.experiments.spec import EXPERIMENTS
 
     return set(EXPERIMENTS)
-
-
-def param_table(executable: str) -> Any:
-    module, name = PARAM_TABLES[executable].split(':')
-    return getattr(importlib.import_module(module), name)
 
 
 def console_scripts() -> dict[str, str]:
