@@ -12,8 +12,8 @@ from numpy.typing import NDArray
 
 import myrmex_kinematics as mk
 
-__all__ = ['fk', 'ik', 'rotation_from_rotvec', 'skew', 'stance_joint_rates', 'stance_step',
-           'twist_flow']
+__all__ = ['fk', 'foot_forces', 'ik', 'rotation_from_rotvec', 'skew', 'stance_joint_rates',
+           'stance_step', 'twist_flow']
 
 FloatArray = NDArray[np.float64]
 
@@ -21,6 +21,11 @@ FloatArray = NDArray[np.float64]
 def fk(model: Any, q: FloatArray) -> FloatArray:
     """Foot positions (..., 6, 3) m in base_link of joint angles (..., 6, 3) rad."""
     return mk.fk(model, q)
+
+
+def foot_forces(model: Any, q: FloatArray, effort: FloatArray) -> FloatArray:
+    """Ground reaction on each foot (6, 3) N in base_link from the joint efforts (N m)."""
+    return mk.foot_forces(model, q, effort)
 
 
 def ik(model: Any, p_base_foot: FloatArray) -> Any:

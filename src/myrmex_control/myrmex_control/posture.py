@@ -1,5 +1,10 @@
 """Whole-body posture controller: the paper's cycle RPL -> WBK -> LTP -> WTL -> WSL, one pure tick.
 
+The parts: the data (:mod:`myrmex_control.posture_types`), the attitude pieces
+(:mod:`myrmex_control.posture_attitude`), the ground under the stance feet
+(:mod:`myrmex_control.posture_ground`), load sharing (:mod:`myrmex_control.posture_load`);
+this module is the tick that puts them together.
+
 Frames and units: every vector is REP-103 ``base_link`` (x forward, y left, z up), metres,
 radians, seconds. Leg arrays are ``(6, 3)`` in leg order 1..6, columns ``[thigh, femur, tibia]``.
 Attitude is roll (about x) and pitch (about y) of ``base_link`` relative to gravity, taken from
@@ -20,17 +25,15 @@ state (the last joint command) and the exact input samples handed in::
          off are applied to its target foot position as well (the planner plans in a body
          frame that moves with the gait twist only), so that a swing ends where the planner
          aimed it relative to the ground, not shifted by the corrections made meanwhile.
+    LOAD (``control_mode: adaptive``) stance feet: the admittance of
+         :mod:`myrmex_control.posture_load` moves each along gravity towards its share of the
+         load measured from the joint efforts (``joint_states`` effort through
+         ``myrmex_kinematics.foot_forces``); the height law regulates the height over the
+         plane of the stance feet (:mod:`myrmex_control.posture_ground`), raised where the
+         clearances need it.
     WTL / WSL  the command: all 18 joints, positions and velocities.
 
-Attitude law (Fig. 8 of the paper): a proportional correction of the attitude error per period,
-``rate = K * (ref - measured) / T_gain`` with ``T_gain`` = ``gain_reference_period``
-(0.075 s, the paper's T_s), so the default K_pitch = 0.25, K_roll = 0.5 remove 25 % and 50 % of
-the error per 75 ms exactly as in the paper, and keep the same continuous-time bandwidth
-(3.3 and 6.7 rad/s per rad) at any control period. The body attitude integrates the commanded
-rate, so with a loop delay of ``d`` periods of length ``T_s`` the discrete loop
-``e[k+1] = e[k] - K (T_s / T_gain) e[k-d]`` is stable iff
-``K T_s / T_gain < 2 sin(pi / (2 (2 d + 1)))``
-(1.0 for d = 1, 0.62 for d = 2); :func:`loop_stable` computes it and the tests check it.
+Attitude law and its stability bound: :mod:`myrmex_control.posture_attitude`.
 
 Reachability: a stance step that would put any stance leg outside its joint limits or its
 reachable workspace is shortened (halved up to ``max_backoff`` times) and, if no fraction is
@@ -53,21 +56,49 @@ the same command bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from myrmex_control import _kin
+from myrmex_control.posture_attitude import (
+    euler_rates_to_body,
+    ground_motion,
+    loop_stable,
+    quat_to_roll_pitch,
+    roll_pitch_to_quat,
+    rot_level,
+)
+from myrmex_control.posture_ground import clearance_height, ground_plane
+from myrmex_control.posture_load import admittance_rates, load_shares, normal_forces
+from myrmex_control.posture_types import (
+    CONTROL_MODES,
+    INPUT_KEYS,
+    JOINT_INDEX,
+    JOINT_NAMES,
+    WBK_FORMS,
+    BodyPoseRef,
+    BodyTwist,
+    BoolArray,
+    FloatArray,
+    ImuAttitude,
+    JointSample,
+    PostureCommand,
+    PostureConfig,
+    PostureInputs,
+    PostureState,
+    PostureStatus,
+    SwingTargets,
+)
 from myrmex_kinematics import stability_margin
-from myrmex_kinematics.quaternion import quat_from_euler, quat_to_euler
 
 __all__ = [
+    'CONTROL_MODES',
     'INPUT_KEYS',
     'JOINT_NAMES',
+    'WBK_FORMS',
     'BodyPoseRef',
     'BodyTwist',
     'ImuAttitude',
@@ -78,7 +109,6 @@ __all__ = [
     'PostureInputs',
     'PostureState',
     'PostureStatus',
-    'WBK_FORMS',
     'SwingTargets',
     'euler_rates_to_body',
     'loop_stable',
@@ -86,257 +116,9 @@ __all__ = [
     'roll_pitch_to_quat',
 ]
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-
-JOINTS = ('thigh', 'femur', 'tibia')
-JOINT_NAMES: tuple[str, ...] = tuple(f'leg{i}_{j}' for i in range(1, 7) for j in JOINTS)
-_JOINT_INDEX = {name: (k // 3, k % 3) for k, name in enumerate(JOINT_NAMES)}
-INPUT_KEYS = ('imu', 'joint_states', 'swing_targets', 'body_twist', 'body_pose')
-WBK_FORMS = ('paper', 'exact', 'position')
-
-
-# --------------------------------------------------------------------------- inputs
-
-
-@dataclass(frozen=True)
-class ImuAttitude:
-    """Body attitude from ``imu/data``: stamp (s), roll and pitch (rad) of base_link vs gravity."""
-
-    stamp: float
-    roll: float
-    pitch: float
-
-
-@dataclass(frozen=True)
-class JointSample:
-    """Measured joint angles from ``joint_states``: stamp (s), positions (6, 3) rad."""
-
-    stamp: float
-    q: FloatArray
-
-
-@dataclass(frozen=True)
-class SwingTargets:
-    """``gait/swing_targets``: stamp (s) and joint name -> target angle (rad) of swing legs."""
-
-    stamp: float
-    targets: Mapping[str, float]
-
-
-@dataclass(frozen=True)
-class BodyTwist:
-    """``gait/body_twist``: stamp (s), linear (3,) m/s and angular (3,) rad/s in base_link."""
-
-    stamp: float
-    linear: FloatArray
-    angular: FloatArray
-
-
-@dataclass(frozen=True)
-class BodyPoseRef:
-    """``body_pose``: stamp (s), body height (m) above the feet, roll and pitch references (rad).
-
-    A non-finite height means "keep the configured default height".
-    """
-
-    stamp: float
-    height: float
-    roll: float
-    pitch: float
-
-
-@dataclass(frozen=True)
-class PostureInputs:
-    """The latest sample of every input, or ``None`` for an input never received."""
-
-    imu: ImuAttitude | None = None
-    joint_states: JointSample | None = None
-    swing_targets: SwingTargets | None = None
-    body_twist: BodyTwist | None = None
-    body_pose: BodyPoseRef | None = None
-
-    def stamps(self) -> dict[str, float | None]:
-        """Header stamp (s) of every input used, keyed by :data:`INPUT_KEYS`."""
-        return {k: (None if getattr(self, k) is None else getattr(self, k).stamp)
-                for k in INPUT_KEYS}
-
-
-# --------------------------------------------------------------------------- config, state, output
-
-
-@dataclass(frozen=True)
-class PostureConfig:
-    """Controller settings (the node builds this from its parameter table).
-
-    Attributes:
-        period: control period T_s (s).
-        k_pitch, k_roll: attitude gains, fraction of the error removed per
-            ``gain_reference_period``.
-        gain_reference_period: period (s) the gains refer to (the paper's 0.075 s).
-        k_height: height gain, same convention as the attitude gains.
-        default_height: body height reference (m) until a ``body_pose`` arrives.
-        max_body_rate: limit of the attitude correction rate per axis (rad/s).
-        max_body_speed: limit of the norm of the body translation rate (m/s).
-        wbk_form: ``paper``, ``exact`` or ``position`` (see the module docstring).
-        attitude_control: False disables roll/pitch correction (the "without control" runs).
-        height_control: False disables the height correction.
-        imu_timeout, joint_states_timeout, gait_timeout, body_pose_timeout: staleness limits (s);
-            0 disables the check for that input.
-        max_backoff: how many times an infeasible stance step is halved before holding.
-        swing_correction: carry the attitude and height corrections into the swing targets.
-    """
-
-    period: float = 0.075
-    k_pitch: float = 0.25
-    k_roll: float = 0.5
-    gain_reference_period: float = 0.075
-    k_height: float = 0.25
-    default_height: float = 0.1
-    max_body_rate: float = 0.6
-    max_body_speed: float = 0.15
-    wbk_form: str = 'exact'
-    attitude_control: bool = True
-    height_control: bool = True
-    imu_timeout: float = 0.1
-    joint_states_timeout: float = 0.1
-    gait_timeout: float = 0.5
-    body_pose_timeout: float = 0.0
-    max_backoff: int = 4
-    swing_correction: bool = True
-
-    def __post_init__(self) -> None:
-        if self.wbk_form not in WBK_FORMS:
-            msg = f'wbk_form: {self.wbk_form!r} is not one of {", ".join(WBK_FORMS)}'
-            raise ValueError(msg)
-        if not self.period > 0.0:
-            msg = f'period: must be > 0, got {self.period!r}'
-            raise ValueError(msg)
-
-
-def _identity_corrections() -> tuple[FloatArray, FloatArray]:
-    return np.broadcast_to(np.eye(3), (6, 3, 3)).copy(), np.zeros((6, 3))
-
-
-@dataclass(frozen=True)
-class PostureState:
-    """Core state between ticks.
-
-    Attributes:
-        q_cmd: the last joint command (6, 3) rad, or None before the first.
-        swing_mask: (6,) legs in swing at the last tick.
-        correction: per leg, the map ``p -> A p + b`` (``A`` (6, 3, 3), ``b`` (6, 3) m) of
-            base_link points through the attitude and height corrections made since the leg
-            lifted off (identity for stance legs).
-    """
-
-    q_cmd: FloatArray | None = None
-    swing_mask: BoolArray = field(default_factory=lambda: np.zeros(6, dtype=bool))
-    correction: tuple[FloatArray, FloatArray] = field(default_factory=_identity_corrections)
-
-
-@dataclass(frozen=True)
-class PostureStatus:
-    """What happened in a tick, for logs and diagnostics.
-
-    Attributes:
-        held: the command repeats the previous one (inputs missing or stale).
-        stale: names of the stale or missing inputs.
-        unreachable: the stance motion was shortened or refused to stay in the workspace.
-        clamped: joint names of swing targets clamped to the joint limits.
-        messages: human-readable reasons, one per fault.
-    """
-
-    held: bool = False
-    stale: tuple[str, ...] = ()
-    unreachable: bool = False
-    clamped: tuple[str, ...] = ()
-    messages: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class PostureCommand:
-    """Output of one tick.
-
-    Attributes:
-        stamp: tick time (s), the header stamp of the published joint command.
-        q: joint position command (6, 3) rad, or None if nothing can be commanded yet.
-        qdot: joint velocity command (6, 3) rad/s.
-        stance: (6,) bool, legs in stance this tick.
-        margin: stability margin S_M (m) of the CoG projection in the stance support polygon
-            (negative outside); NaN if fewer than three legs are in stance.
-        roll_error, pitch_error: reference minus measured attitude (rad).
-        height: estimated body height above the stance feet along gravity (m).
-        input_stamps: header stamps (s) of the inputs used, keyed by :data:`INPUT_KEYS`.
-        status: faults of this tick.
-    """
-
-    stamp: float
-    q: FloatArray | None
-    qdot: FloatArray
-    stance: BoolArray
-    margin: float
-    roll_error: float
-    pitch_error: float
-    height: float
-    input_stamps: Mapping[str, float | None]
-    status: PostureStatus
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def quat_to_roll_pitch(x: float, y: float, z: float, w: float) -> tuple[float, float]:
-    """Roll and pitch (rad) of the ZYX Euler angles of the rotation quaternion (x, y, z, w)."""
-    if x * x + y * y + z * z + w * w == 0.0:
-        msg = 'quaternion has zero norm'
-        raise ValueError(msg)
-    roll, pitch, _ = quat_to_euler((x, y, z, w))
-    return roll, pitch
-
-
-def roll_pitch_to_quat(roll: float, pitch: float, yaw: float = 0.0) -> tuple[float, ...]:
-    """Quaternion (x, y, z, w) of R_z(yaw) R_y(pitch) R_x(roll)."""
-    return tuple(float(v) for v in quat_from_euler(roll, pitch, yaw))
-
-
-def _rot_level(roll: float, pitch: float) -> FloatArray:
-    """R_y(pitch) R_x(roll): base_link vectors into the gravity-aligned (yaw-free) frame."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
-
-
-def _ground_motion(v: FloatArray, w: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-    """``(Rt, c)``: a point fixed on the ground at ``p`` (base_link, m) is at ``Rt p + c``
-    after the body moves with the constant twist ``v`` (m/s), ``w`` (rad/s) for ``dt`` s,
-    the exact solution of ``pdot = -v - w x p``."""
-    return _kin.twist_flow(-v, -w, dt)
-
-
-def euler_rates_to_body(roll: float, pitch: float, droll: float, dpitch: float,
-                        dyaw: float = 0.0) -> FloatArray:
-    """Body angular velocity (3,) rad/s in base_link from ZYX Euler rates (rad/s)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    return np.array([droll - dyaw * sp, dpitch * cr + dyaw * sr * cp,
-                     -dpitch * sr + dyaw * cr * cp])
-
-
-def loop_stable(gain: float, period: float, gain_reference_period: float,
-                delay_ticks: int) -> bool:
-    """Whether the attitude loop ``e[k+1] = e[k] - g e[k-d]`` is asymptotically stable.
-
-    ``g = gain * period / gain_reference_period``; ``d = delay_ticks`` >= 0. Decided from the
-    roots of the characteristic polynomial ``z^(d+1) - z^d + g``.
-    """
-    g = gain * period / gain_reference_period
-    d = int(delay_ticks)
-    coeffs = np.zeros(d + 2)
-    coeffs[0] = 1.0
-    coeffs[1] = -1.0
-    coeffs[-1] += g
-    return bool(np.all(np.abs(np.roots(coeffs)) < 1.0 - 1e-12))
+#: Least measured load (N) on the stance feet for load sharing: below it the robot is not
+#: standing on them (lifted, or the efforts are not forces).
+_MIN_TOTAL_LOAD = 5.0
 
 
 # --------------------------------------------------------------------------- the core
@@ -355,6 +137,10 @@ class PostureCore:
         self.config = config
         self.q_lower = np.asarray(model.q_lower, dtype=float)
         self.q_upper = np.asarray(model.q_upper, dtype=float)
+        #: The lowest points of the coxae (6, 3) m in base_link: the links nearest the
+        #: terrain after the feet (below the hips by the coxa drop and the link radius).
+        self.low_points = np.asarray(model.p_base_hip, dtype=float) + np.array(
+            [0.0, 0.0, float(model.coxa_drop) - float(model.link_radius)])
 
     def with_config(self, config: PostureConfig) -> PostureCore:
         """A core with the same model and new settings (runtime parameter changes)."""
@@ -434,8 +220,8 @@ class PostureCore:
         if gait_ok and inputs.swing_targets is not None:
             swing = np.zeros(6, dtype=bool)
             for name in inputs.swing_targets.targets:
-                if name in _JOINT_INDEX:
-                    swing[_JOINT_INDEX[name][0]] = True
+                if name in JOINT_INDEX:
+                    swing[JOINT_INDEX[name][0]] = True
         else:
             swing = state.swing_mask.copy()
         stance = ~swing
@@ -468,10 +254,26 @@ class PostureCore:
                                                        tuple(messages)))
             return cmd, replace(state, q_cmd=held_q, swing_mask=swing)
 
-        R_level = _rot_level(roll, pitch)
+        R_level = rot_level(roll, pitch)
         p_body = self.feet(q_prev)
         n_stance = int(np.count_nonzero(stance))
-        height = float(-np.mean((p_body[stance] @ R_level.T)[:, 2])) if n_stance else math.nan
+        feet_level = p_body[stance] @ R_level.T
+        height = float(-np.mean(feet_level[:, 2])) if n_stance else math.nan
+        adaptive = cfg.control_mode == 'adaptive'
+        raised = state.height_raise
+        if adaptive and n_stance >= 3:
+            # The height over the ground plane of the stance feet, raised so that no link
+            # but a foot reaches the terrain (the body over a high foothold, a coxa over a
+            # rising slope).
+            plane = ground_plane(feet_level)
+            if plane is not None:
+                height = -float(plane[0])
+            need = clearance_height(feet_level, plane, self.low_points @ R_level.T,
+                                    cfg.foot_clearance, cfg.hip_clearance)
+            raise_to = float(np.clip(min(need, cfg.max_height) - ref_h, 0.0, None))
+            step = cfg.max_raise_rate * dt
+            raised = float(np.clip(raise_to, raised - step, raised + step))
+            ref_h += raised
 
         # WBK: the stance legs produce the body twist.
         kg = 1.0 / cfg.gain_reference_period
@@ -521,13 +323,21 @@ class PostureCore:
                     f'(roll error {math.degrees(e_roll):.2f} deg, pitch error '
                     f'{math.degrees(e_pitch):.2f} deg, height {ref_h:.3f} m)')
 
+        # LOAD: the stance feet move along gravity towards their share of the load.
+        force = share = np.full(6, math.nan)
+        offset = np.where(stance, state.load_offset, 0.0)
+        js = inputs.joint_states
+        if adaptive and js is not None and js.effort is not None:
+            q_new, offset, force, share = self._share_load(
+                q_new, stance, offset, js.q, js.effort, R_level)
+
         # The corrections of this tick, accumulated for the legs that were already in swing
         # (a leg lifting off now starts from the identity).
         A, b = (state.correction[0].copy(), state.correction[1].copy())
         still_swinging = swing & state.swing_mask
         A[~still_swinging], b[~still_swinging] = np.eye(3), 0.0
         if cfg.swing_correction and frac > 0.0:
-            Rt, c = _ground_motion(v_corr * frac, w_corr * frac, dt)
+            Rt, c = ground_motion(v_corr * frac, w_corr * frac, dt)
             A[still_swinging] = Rt @ A[still_swinging]
             b[still_swinging] = b[still_swinging] @ Rt.T + c
 
@@ -535,7 +345,7 @@ class PostureCore:
         clamped: list[str] = []
         if gait_ok and inputs.swing_targets is not None:
             for name, value in inputs.swing_targets.targets.items():
-                idx = _JOINT_INDEX.get(name)
+                idx = JOINT_INDEX.get(name)
                 if idx is None or not math.isfinite(value):
                     continue
                 lo, hi = self.q_lower[idx], self.q_upper[idx]
@@ -555,8 +365,43 @@ class PostureCore:
         margin, height_new = self._margin(q_new, stance, roll, pitch)
         status = PostureStatus(False, tuple(stale), unreachable, tuple(clamped), tuple(messages))
         cmd = PostureCommand(t, q_new, qdot, stance, margin, e_roll, e_pitch, height, stamps,
-                             status)
-        return cmd, PostureState(q_cmd=q_new, swing_mask=swing, correction=(A, b))
+                             status, force, share)
+        return cmd, PostureState(q_cmd=q_new, swing_mask=swing, correction=(A, b),
+                                 load_offset=offset, height_raise=raised)
+
+    def _share_load(self, q: FloatArray, stance: BoolArray, offset: FloatArray,
+                    q_meas: FloatArray, effort: FloatArray, R_level: FloatArray,
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """One admittance step of the stance feet of the command ``q`` (6, 3) rad.
+
+        Forces from the measured joint angles ``q_meas`` (6, 3) rad and efforts ``effort``
+        (6, 3) N m; ``offset`` (6,) m the stance feet's displacements since touchdown. Returns the new command, the new offsets, the
+        measured normal forces (6,) N and the desired shares (6,) N (NaN for swing legs).
+        """
+        cfg = self.config
+        force = normal_forces(self.model, q_meas, effort, R_level)
+        share = np.full(6, math.nan)
+        known = stance & np.isfinite(force)
+        total = float(np.sum(np.maximum(force[known], 0.0)))
+        if int(np.count_nonzero(known)) < 3 or total < _MIN_TOTAL_LOAD:
+            return q, offset, force, share
+        p_level = self.feet(q) @ R_level.T
+        share[known] = load_shares(p_level[known, :2], total)
+        rate = admittance_rates(force, share, cfg.load_gain, cfg.load_deadband,
+                                cfg.max_load_rate)
+        new_offset = np.where(known, np.clip(offset + rate * cfg.period, -cfg.max_load_offset,
+                                             cfg.max_load_offset), offset)
+        dz = new_offset - offset
+        move = known & (dz != 0.0)
+        if not move.any():
+            return q, offset, force, share
+        p_level[move, 2] += dz[move]
+        res = _kin.ik(self.model, p_level @ R_level)
+        q_ik = np.asarray(res.q, dtype=float).reshape(6, 3)
+        ok = move & np.asarray(res.success, dtype=bool) & self._within_limits(q_ik, move)
+        out = q.copy()
+        out[ok] = q_ik[ok]
+        return out, np.where(ok, new_offset, offset), force, share
 
     def _correct_swing(self, q: FloatArray, swing: BoolArray, A: FloatArray,
                        b: FloatArray) -> tuple[FloatArray, list[int]]:
@@ -581,6 +426,6 @@ class PostureCore:
         """Stability margin (m) and body height (m) of joint angles q with this stance set."""
         if int(np.count_nonzero(stance)) == 0:
             return math.nan, math.nan
-        p = self.feet(q) @ _rot_level(roll, pitch).T
+        p = self.feet(q) @ rot_level(roll, pitch).T
         margin = stability_margin(p, stance, np.zeros(3)).s_m
         return float(margin), float(-np.mean(p[stance, 2]))

@@ -8,6 +8,7 @@ module imports no ROS package.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ __all__ = [
     'imu_attitude',
     'input_from_msg',
     'merge_joint_states',
+    'put_joint_efforts',
     'put_joint_positions',
     'stamp_ns',
     'stamp_s',
@@ -71,16 +73,33 @@ def put_joint_positions(msg: Any, positions: NDArray[np.float64]) -> None:
             positions[k] = pos
 
 
-def merge_joint_states(msg: Any, positions: NDArray[np.float64]) -> JointSample | None:
+def put_joint_efforts(msg: Any, efforts: NDArray[np.float64]) -> None:
+    """Write a sensor_msgs/JointState's efforts into ``efforts`` (18,) N m in
+    :data:`JOINT_NAMES` order, in place; a joint named without an effort (the message's
+    ``effort`` shorter than its ``name``) is set to NaN, joints it does not name are left."""
+    for k_msg, name in enumerate(msg.name):
+        k = JOINT_INDEX.get(name)
+        if k is not None:
+            efforts[k] = msg.effort[k_msg] if k_msg < len(msg.effort) else math.nan
+
+
+def merge_joint_states(msg: Any, positions: NDArray[np.float64],
+                       efforts: NDArray[np.float64] | None = None) -> JointSample | None:
     """Merge a sensor_msgs/JointState into ``positions`` (18,) rad, in place.
 
     A message may carry some joints only (the servo bus publishes those that answered);
-    the sample exists once every joint has a finite value. Unknown names are ignored.
+    the sample exists once every joint has a finite value. Unknown names are ignored. With
+    an ``efforts`` (18,) buffer the efforts are merged the same way and the sample carries
+    them once every joint has a finite one.
     """
     put_joint_positions(msg, positions)
+    if efforts is not None:
+        put_joint_efforts(msg, efforts)
     if not np.all(np.isfinite(positions)):
         return None
-    return JointSample(stamp_s(msg.header), positions.reshape(6, 3).copy())
+    effort = (efforts.reshape(6, 3).copy()
+              if efforts is not None and np.all(np.isfinite(efforts)) else None)
+    return JointSample(stamp_s(msg.header), positions.reshape(6, 3).copy(), effort)
 
 
 def swing_targets(msg: Any) -> SwingTargets:
@@ -106,12 +125,14 @@ def body_pose(msg: Any) -> BodyPoseRef | None:
     return BodyPoseRef(stamp_s(msg.header), float(msg.pose.position.z), roll, pitch)
 
 
-def input_from_msg(key: str, msg: Any, positions: NDArray[np.float64]) -> Any:
-    """The core input for input ``key`` (one of ``posture.INPUT_KEYS``) from its message."""
+def input_from_msg(key: str, msg: Any, positions: NDArray[np.float64],
+                   efforts: NDArray[np.float64] | None = None) -> Any:
+    """The core input for input ``key`` (one of ``posture.INPUT_KEYS``) from its message;
+    ``positions`` and ``efforts`` are the joint-state buffers of :func:`merge_joint_states`."""
     if key == 'imu':
         return imu_attitude(msg)
     if key == 'joint_states':
-        return merge_joint_states(msg, positions)
+        return merge_joint_states(msg, positions, efforts)
     if key == 'swing_targets':
         return swing_targets(msg)
     if key == 'body_twist':

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from myrmex_control.posture import WBK_FORMS, PostureConfig
+from myrmex_control.posture_types import CONTROL_MODES, WBK_FORMS, PostureConfig
 from myrmex_ros_util.params import ParamSpec, ParamTable
 
 __all__ = ['TABLE', 'config_from_params']
@@ -67,6 +67,28 @@ TABLE = ParamTable([
     ParamSpec('swing_correction', True, 'move the swing targets through the attitude and '
               'height corrections made since lift-off, so that a swing lands where the planner '
               'aimed it relative to the ground'),
+    ParamSpec('control_mode', 'paper', "paper: the paper's method (attitude and height laws, "
+              'height over the mean of the stance feet); adaptive: also load sharing between '
+              'the stance feet (admittance through the position servos, forces from the joint '
+              'efforts) and the height over the plane of the stance feet with clearances',
+              choices=CONTROL_MODES),
+    ParamSpec('load_gain', 0.002, 'adaptive: admittance of a stance foot along gravity, m/s '
+              'per N of (desired share - measured normal force)', (0.0, 0.05)),
+    ParamSpec('load_deadband', 1.5, 'adaptive: force error below which a stance foot is not '
+              'moved (N)', (0.0, 20.0)),
+    ParamSpec('max_load_rate', 0.03, "adaptive: limit of a stance foot's admittance speed "
+              '(m/s)', (0.0, 0.5)),
+    ParamSpec('max_load_offset', 0.03, "adaptive: limit of a stance foot's admittance "
+              'displacement since its touchdown (m)', (0.0, 0.1)),
+    ParamSpec('foot_clearance', 0.07, 'adaptive: least height of base_link over the highest '
+              'stance foot along gravity (m); raises the height reference', (0.0, 0.25)),
+    ParamSpec('hip_clearance', 0.05, "adaptive: least height of every coxa's lowest point "
+              'over the plane of the stance feet (m); raises the height reference',
+              (0.0, 0.25)),
+    ParamSpec('max_height', 0.14, 'adaptive: the clearances raise the height reference up to '
+              'this (m)', (0.03, 0.25)),
+    ParamSpec('max_raise_rate', 0.02, "adaptive: the clearances' raise of the height "
+              'reference changes at most this fast (m/s)', (0.0, 0.5)),
 ], cross_checks=[_check_gain_stability])
 
 
@@ -90,4 +112,13 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         body_pose_timeout=float(values['body_pose_timeout']),
         max_backoff=int(values['max_backoff']),
         swing_correction=bool(values['swing_correction']),
+        control_mode=str(values['control_mode']),
+        load_gain=float(values['load_gain']),
+        load_deadband=float(values['load_deadband']),
+        max_load_rate=float(values['max_load_rate']),
+        max_load_offset=float(values['max_load_offset']),
+        foot_clearance=float(values['foot_clearance']),
+        hip_clearance=float(values['hip_clearance']),
+        max_height=float(values['max_height']),
+        max_raise_rate=float(values['max_raise_rate']),
     )

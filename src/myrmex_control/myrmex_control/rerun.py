@@ -199,6 +199,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
               if t in topics]
 
     js_positions = np.full(18, math.nan)
+    js_efforts = np.full(18, math.nan)
     inputs = _Inputs()
     commands: dict[int, Any] = {}
     stamp_range: dict[str, tuple[int, int]] = {}
@@ -223,7 +224,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             key = input_topics[message.topic]
             stamp = stamp_ns(decoded)
             assert stamp is not None
-            sample = input_from_msg(key, decoded, js_positions)
+            sample = input_from_msg(key, decoded, js_positions, js_efforts)
             low, high = stamp_range.get(key, (stamp, stamp))
             stamp_range[key] = (min(low, stamp), max(high, stamp))
             if sample is not None:

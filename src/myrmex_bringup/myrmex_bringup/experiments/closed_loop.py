@@ -184,8 +184,8 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
             t = sim.t
             if sim.due('joint_state_rate'):
                 sample = sim.joint_state()
-                js = JointSample(t, sample.position.reshape(6, 3).copy())
                 effort = sample.effort.reshape(6, 3).copy()
+                js = JointSample(t, sample.position.reshape(6, 3).copy(), effort)
                 gt = sim.ground_truth()
                 if mahony is None:
                     attitude = _attitude(t, gt.orientation)

@@ -72,6 +72,7 @@ class PostureControllerNode(Node):
         self._latest: dict[str, Any] = dict.fromkeys(INPUT_KEYS)
         self._stamps_ns: dict[str, int | None] = dict.fromkeys(INPUT_KEYS)
         self._js_positions = np.full(18, math.nan)
+        self._js_efforts = np.full(18, math.nan)
         self._ticks = 0
         self._last_status_log = ''
         self._pending: Any = None  # (tick time, wall deadline) of a tick waiting for inputs
@@ -126,7 +127,8 @@ class PostureControllerNode(Node):
             self._retry_pending()
 
     def _on_joint_states(self, msg: JointState) -> None:
-        sample = posture_io.merge_joint_states(msg, self._js_positions)
+        sample = posture_io.merge_joint_states(msg, self._js_positions,
+                                                 self._js_efforts)
         if sample is not None:
             self._latest['joint_states'] = sample
             self._stamps_ns['joint_states'] = posture_io.stamp_ns(msg.header)
