@@ -303,11 +303,11 @@ def test_swing_targets_follow_the_ground_through_the_corrections(correct: bool) 
 def test_ground_motion_solves_the_foot_rate_law(v: list[float], w: list[float],
                                                 dt: float) -> None:
     """``Rt p + c`` against RK4 of ``pdot = -v - w x p`` in fine steps."""
-    from myrmex_control.posture import _ground_motion
+    from myrmex_control.posture_attitude import ground_motion
 
     v_, w_ = np.array(v), np.array(w)
     p0 = np.array([0.2, -0.15, -0.1])
-    Rt, c = _ground_motion(v_, w_, dt)
+    Rt, c = ground_motion(v_, w_, dt)
 
     def f(p: np.ndarray) -> np.ndarray:
         return -v_ - np.cross(w_, p)

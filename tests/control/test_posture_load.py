@@ -27,7 +27,7 @@ from myrmex_control.posture import (
     SwingTargets,
 )
 from myrmex_control.posture_ground import clearance_height, ground_plane
-from myrmex_control.posture_load import admittance_rates, load_shares
+from myrmex_control.posture_load import admittance_rates, centre_of_mass, load_shares
 import myrmex_kinematics as mk
 from myrmex_kinematics.model import load_model
 
@@ -97,7 +97,7 @@ def test_a_foot_above_lower_ground_is_pushed_down_until_it_carries_its_share() -
     ground[0] -= 0.010
     forces, shares = run_plant(ADAPTIVE, ground, 40)
     assert forces[0][0] == 0.0
-    np.testing.assert_allclose(shares[-1], WEIGHT / 6.0, rtol=1e-6)
+    np.testing.assert_allclose(shares[-1], WEIGHT / 6.0, rtol=1e-2)  # the CoM moves a little
     settled = [k for k in range(40)
                if np.all(np.abs(forces[k] - WEIGHT / 6.0) <= ADAPTIVE.load_deadband + 0.1)]
     assert settled and settled[0] <= 12, settled[:3]
@@ -178,3 +178,23 @@ def test_ground_plane_and_clearances() -> None:
     assert clearance_height(feet, plane, low, 0.0, 0.1) == pytest.approx(0.1 + 0.033)
     # base_link is 0.08 over the highest foot; 0.09 needs it 0.01 higher.
     assert clearance_height(feet, plane, low, 0.09, 0.0) == pytest.approx(0.1 + 0.01)
+    assert clearance_height(feet, plane, low, 0.0, 0.0) == -math.inf
+
+
+def test_centre_of_mass_follows_the_legs() -> None:
+    """Standing symmetric: the centre of mass is on the body's axis. Legs 1, 3, 5 swung
+    forward by 0.2 rad at the thigh move it forward by their mass times their links' mean
+    displacement over the total mass."""
+    q = np.asarray(MODEL.q_stand, dtype=float).copy()
+    c0 = centre_of_mass(MODEL, q)
+    np.testing.assert_allclose(c0[:2], 0.0, atol=1e-12)
+    legs = [0, 2, 4]
+    q1 = q.copy()
+    q1[legs, 0] += np.array([1.0, 1.0, -1.0]) * 0.2  # right legs +, left leg 5 - (forward)
+    c1 = centre_of_mass(MODEL, q1)
+    foot_shift = _kin.fk(MODEL, q1)[legs] - _kin.fk(MODEL, q)[legs]
+    assert np.all(foot_shift[:, 0] > 0.0)
+    leg_mass = MODEL.coxa_mass + MODEL.femur_mass + MODEL.tibia_mass
+    # Every link of a leg moves less than its foot: the shift is positive and below the bound.
+    bound = leg_mass * float(foot_shift[:, 0].sum()) / MODEL.total_mass
+    assert 0.2 * bound < c1[0] - c0[0] < bound

@@ -23,11 +23,11 @@ posture_controller:
     max_backoff: 4
     swing_correction: true   # carry attitude/height corrections into the swing targets
     control_mode: paper      # paper | adaptive (load sharing, height over the stance plane)
-    load_gain: 0.002         # m/s per N, adaptive: stance-foot admittance along gravity
+    load_gain: 0.005         # m/s per N, adaptive: stance-foot admittance along gravity
     load_deadband: 1.5       # N
     max_load_rate: 0.03      # m/s
     max_load_offset: 0.03    # m, per foot since its touchdown
-    foot_clearance: 0.07     # m, base_link over the highest stance foot
-    hip_clearance: 0.05      # m, coxa bottoms over the plane of the stance feet
+    foot_clearance: 0.0      # m, base_link over the highest stance foot
+    hip_clearance: 0.0       # m, coxa bottoms over the plane of the stance feet
     max_height: 0.14         # m, the clearances raise the height reference up to this
     max_raise_rate: 0.02     # m/s, how fast the clearances raise the height reference

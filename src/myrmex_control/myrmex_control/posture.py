@@ -72,7 +72,12 @@ from myrmex_control.posture_attitude import (
     rot_level,
 )
 from myrmex_control.posture_ground import clearance_height, ground_plane
-from myrmex_control.posture_load import admittance_rates, load_shares, normal_forces
+from myrmex_control.posture_load import (
+    admittance_rates,
+    centre_of_mass,
+    load_shares,
+    normal_forces,
+)
 from myrmex_control.posture_types import (
     CONTROL_MODES,
     INPUT_KEYS,
@@ -375,8 +380,9 @@ class PostureCore:
         """One admittance step of the stance feet of the command ``q`` (6, 3) rad.
 
         Forces from the measured joint angles ``q_meas`` (6, 3) rad and efforts ``effort``
-        (6, 3) N m; ``offset`` (6,) m the stance feet's displacements since touchdown. Returns the new command, the new offsets, the
-        measured normal forces (6,) N and the desired shares (6,) N (NaN for swing legs).
+        (6, 3) N m; ``offset`` (6,) m the stance feet's displacements since touchdown.
+        Returns the new command, the new offsets, the measured normal forces (6,) N and the
+        desired shares (6,) N (NaN for swing legs).
         """
         cfg = self.config
         force = normal_forces(self.model, q_meas, effort, R_level)
@@ -386,7 +392,8 @@ class PostureCore:
         if int(np.count_nonzero(known)) < 3 or total < _MIN_TOTAL_LOAD:
             return q, offset, force, share
         p_level = self.feet(q) @ R_level.T
-        share[known] = load_shares(p_level[known, :2], total)
+        cog = centre_of_mass(self.model, q) @ R_level.T
+        share[known] = load_shares(p_level[known, :2], total, cog[:2])
         rate = admittance_rates(force, share, cfg.load_gain, cfg.load_deadband,
                                 cfg.max_load_rate)
         new_offset = np.where(known, np.clip(offset + rate * cfg.period, -cfg.max_load_offset,

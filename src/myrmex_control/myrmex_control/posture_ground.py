@@ -63,14 +63,17 @@ def clearance_height(feet: FloatArray, plane: FloatArray | None, low_points: Flo
     Returns:
         The height (m) of base_link over the plane (or over the mean of the feet without a
         plane) that puts base_link ``foot_clearance`` over the highest foot and every low
-        point ``hip_clearance`` over the plane; NaN without feet.
+        point ``hip_clearance`` over the plane; a clearance of 0 is off; ``-inf`` if both
+        are, NaN without feet.
     """
     f = np.asarray(feet, dtype=float).reshape(-1, 3)
     if len(f) == 0:
         return math.nan
     height = -float(plane[0]) if plane is not None else -float(np.mean(f[:, 2]))
-    need = height + foot_clearance + float(np.max(f[:, 2]))
-    if plane is not None:
+    need = -math.inf
+    if foot_clearance > 0.0:
+        need = height + foot_clearance + float(np.max(f[:, 2]))
+    if plane is not None and hip_clearance > 0.0:
         lp = np.asarray(low_points, dtype=float).reshape(-1, 3)
         clear = lp[:, 2] - plane_height(plane, lp[:, 0], lp[:, 1])
         need = max(need, height + hip_clearance - float(np.min(clear)))

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from myrmex_control import _kin
 
-__all__ = ['admittance_rates', 'load_shares', 'normal_forces']
+__all__ = ['admittance_rates', 'centre_of_mass', 'load_shares', 'normal_forces']
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -39,6 +39,31 @@ def normal_forces(model: Any, q: FloatArray, effort: FloatArray,
     """
     F = _kin.foot_forces(model, q, effort)
     return np.asarray(F @ np.asarray(R_level)[2], dtype=float)
+
+
+def centre_of_mass(model: Any, q: FloatArray) -> FloatArray:
+    """The robot's centre of mass (3,) m in base_link for joint angles ``q`` (6, 3) rad.
+
+    The body's mass at base_link (the URDF's base inertial origin), each leg's links at their
+    URDF centres: the coxa halfway along its drop and length, femur and tibia at their
+    middles. The legs weigh 0.29 kg each of 3.6 kg, so a tripod swung 5 cm forward moves the
+    centre of mass 1.2 cm: a share error of about 1.4 N on a tripod.
+    """
+    qa = np.asarray(q, dtype=float).reshape(6, 3)
+    psi = np.asarray(model.hip_yaw) + qa[:, 0]
+    c, s = np.cos(psi), np.sin(psi)
+
+    def at(r: FloatArray, z: FloatArray) -> FloatArray:
+        return np.asarray(model.p_base_hip) + np.stack([r * c, r * s, z], axis=-1)
+
+    a3, d3, a2 = model.coxa_length, model.coxa_drop, model.femur_length
+    knee_r, knee_z = a3 + a2 * np.cos(qa[:, 1]), d3 - a2 * np.sin(qa[:, 1])
+    foot = np.asarray(_kin.fk(model, qa), dtype=float).reshape(6, 3)
+    coxa = at(np.full(6, a3 / 2), np.full(6, d3 / 2))
+    femur = at((a3 + knee_r) / 2, (d3 + knee_z) / 2)
+    tibia = (at(knee_r, knee_z) + foot) / 2
+    legs = model.coxa_mass * coxa + model.femur_mass * femur + model.tibia_mass * tibia
+    return np.asarray(legs.sum(axis=0) / model.total_mass)
 
 
 def load_shares(feet_xy: FloatArray, total: float,

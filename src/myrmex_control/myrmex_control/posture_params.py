@@ -72,7 +72,7 @@ TABLE = ParamTable([
               'the stance feet (admittance through the position servos, forces from the joint '
               'efforts) and the height over the plane of the stance feet with clearances',
               choices=CONTROL_MODES),
-    ParamSpec('load_gain', 0.002, 'adaptive: admittance of a stance foot along gravity, m/s '
+    ParamSpec('load_gain', 0.005, 'adaptive: admittance of a stance foot along gravity, m/s '
               'per N of (desired share - measured normal force)', (0.0, 0.05)),
     ParamSpec('load_deadband', 1.5, 'adaptive: force error below which a stance foot is not '
               'moved (N)', (0.0, 20.0)),
@@ -80,10 +80,10 @@ TABLE = ParamTable([
               '(m/s)', (0.0, 0.5)),
     ParamSpec('max_load_offset', 0.03, "adaptive: limit of a stance foot's admittance "
               'displacement since its touchdown (m)', (0.0, 0.1)),
-    ParamSpec('foot_clearance', 0.07, 'adaptive: least height of base_link over the highest '
-              'stance foot along gravity (m); raises the height reference', (0.0, 0.25)),
-    ParamSpec('hip_clearance', 0.05, "adaptive: least height of every coxa's lowest point "
-              'over the plane of the stance feet (m); raises the height reference',
+    ParamSpec('foot_clearance', 0.0, 'adaptive: least height of base_link over the highest '
+              'stance foot along gravity (m); raises the height reference; 0: off', (0.0, 0.25)),
+    ParamSpec('hip_clearance', 0.0, "adaptive: least height of every coxa's lowest point "
+              'over the plane of the stance feet (m); raises the height reference; 0: off',
               (0.0, 0.25)),
     ParamSpec('max_height', 0.14, 'adaptive: the clearances raise the height reference up to '
               'this (m)', (0.03, 0.25)),

@@ -171,12 +171,12 @@ class PostureConfig:
     max_backoff: int = 4
     swing_correction: bool = True
     control_mode: str = 'paper'
-    load_gain: float = 0.002
+    load_gain: float = 0.005
     load_deadband: float = 1.5
     max_load_rate: float = 0.03
     max_load_offset: float = 0.03
-    foot_clearance: float = 0.07
-    hip_clearance: float = 0.05
+    foot_clearance: float = 0.0
+    hip_clearance: float = 0.0
     max_height: float = 0.14
     max_raise_rate: float = 0.02
 
