@@ -54,7 +54,8 @@ def centre_of_mass(model: Any, q: FloatArray) -> FloatArray:
     c, s = np.cos(psi), np.sin(psi)
 
     def at(r: FloatArray, z: FloatArray) -> FloatArray:
-        return np.asarray(model.p_base_hip) + np.stack([r * c, r * s, z], axis=-1)
+        hip: FloatArray = np.asarray(model.p_base_hip, dtype=float)
+        return np.asarray(hip + np.stack([r * c, r * s, z], axis=-1))
 
     a3, d3, a2 = model.coxa_length, model.coxa_drop, model.femur_length
     knee_r, knee_z = a3 + a2 * np.cos(qa[:, 1]), d3 - a2 * np.sin(qa[:, 1])
