@@ -5,6 +5,8 @@ posture_controller:
     tick_source: timer       # timer | imu
     k_pitch: 0.25
     k_roll: 0.5
+    adaptive_k_pitch: 0.75   # control_mode adaptive; k_pitch, k_roll are the paper's law
+    adaptive_k_roll: 0.9
     k_height: 0.25
     gain_reference_period: 0.075
     default_height: 0.1      # m, base_link above the stance feet

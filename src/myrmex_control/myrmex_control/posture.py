@@ -283,8 +283,9 @@ class PostureCore:
         # WBK: the stance legs produce the body twist.
         kg = 1.0 / cfg.gain_reference_period
         if cfg.attitude_control:
-            droll = float(np.clip(cfg.k_roll * kg * e_roll, -cfg.max_body_rate, cfg.max_body_rate))
-            dpitch = float(np.clip(cfg.k_pitch * kg * e_pitch, -cfg.max_body_rate,
+            k_pitch, k_roll = cfg.attitude_gains()
+            droll = float(np.clip(k_roll * kg * e_roll, -cfg.max_body_rate, cfg.max_body_rate))
+            dpitch = float(np.clip(k_pitch * kg * e_pitch, -cfg.max_body_rate,
                                    cfg.max_body_rate))
         else:
             droll = dpitch = 0.0
@@ -332,7 +333,10 @@ class PostureCore:
         force = share = np.full(6, math.nan)
         offset = np.where(stance, state.load_offset, 0.0)
         js = inputs.joint_states
-        if adaptive and js is not None and js.effort is not None:
+        # Only on a settled support: in the tick a leg lands or lifts the least-norm shares
+        # of the union would push the landing feet back up and the lifting ones down.
+        settled = bool(np.array_equal(swing, state.swing_mask))
+        if adaptive and settled and js is not None and js.effort is not None:
             q_new, offset, force, share = self._share_load(
                 q_new, stance, offset, js.q, js.effort, R_level)
 

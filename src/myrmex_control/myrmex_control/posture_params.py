@@ -14,7 +14,7 @@ __all__ = ['TABLE', 'config_from_params']
 def _check_gain_stability(values: Mapping[str, Any]) -> list[str]:
     # One period of loop delay (sensing + actuation) is assumed: stable iff K T_s / T_gain < 1.
     errors = []
-    for name in ('k_pitch', 'k_roll', 'k_height'):
+    for name in ('k_pitch', 'k_roll', 'adaptive_k_pitch', 'adaptive_k_roll', 'k_height'):
         g = float(values[name]) * float(values['period']) / float(values['gain_reference_period'])
         if g >= 1.0:
             errors.append(f'{name}: {values[name]} x period / gain_reference_period = {g:.3g} '
@@ -30,6 +30,10 @@ TABLE = ParamTable([
               'gain_reference_period', (0.0, 1.5)),
     ParamSpec('k_roll', 0.5, 'roll gain: fraction of the roll error removed per '
               'gain_reference_period', (0.0, 1.5)),
+    ParamSpec('adaptive_k_pitch', 0.75, 'pitch gain in control_mode adaptive (k_pitch is the '
+              "paper's law)", (0.0, 1.5)),
+    ParamSpec('adaptive_k_roll', 0.9, 'roll gain in control_mode adaptive (k_roll is the '
+              "paper's law)", (0.0, 1.5)),
     ParamSpec('k_height', 0.25, 'height gain, same convention as the attitude gains', (0.0, 1.0)),
     ParamSpec('gain_reference_period', 0.075, "period the gains refer to (s); the paper's T_s",
               (0.001, 1.0)),
@@ -98,6 +102,8 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         period=float(values['period']),
         k_pitch=float(values['k_pitch']),
         k_roll=float(values['k_roll']),
+        adaptive_k_pitch=float(values['adaptive_k_pitch']),
+        adaptive_k_roll=float(values['adaptive_k_roll']),
         gain_reference_period=float(values['gain_reference_period']),
         k_height=float(values['k_height']),
         default_height=float(values['default_height']),

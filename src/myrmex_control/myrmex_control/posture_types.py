@@ -124,7 +124,8 @@ class PostureConfig:
     Attributes:
         period: control period T_s (s).
         k_pitch, k_roll: attitude gains, fraction of the error removed per
-            ``gain_reference_period``.
+            ``gain_reference_period`` (the paper's law; ``paper`` mode).
+        adaptive_k_pitch, adaptive_k_roll: the same in ``adaptive`` mode.
         gain_reference_period: period (s) the gains refer to (the paper's 0.075 s).
         k_height: height gain, same convention as the attitude gains.
         default_height: body height reference (m) until a ``body_pose`` arrives.
@@ -156,6 +157,8 @@ class PostureConfig:
     period: float = 0.075
     k_pitch: float = 0.25
     k_roll: float = 0.5
+    adaptive_k_pitch: float = 0.75
+    adaptive_k_roll: float = 0.9
     gain_reference_period: float = 0.075
     k_height: float = 0.25
     default_height: float = 0.1
@@ -179,6 +182,12 @@ class PostureConfig:
     hip_clearance: float = 0.0
     max_height: float = 0.14
     max_raise_rate: float = 0.02
+
+    def attitude_gains(self) -> tuple[float, float]:
+        """``(k_pitch, k_roll)`` of the control mode."""
+        if self.control_mode == 'adaptive':
+            return self.adaptive_k_pitch, self.adaptive_k_roll
+        return self.k_pitch, self.k_roll
 
     def __post_init__(self) -> None:
         if self.control_mode not in CONTROL_MODES:

@@ -101,10 +101,12 @@ class PostureControllerNode(Node):
         self._wait_timer = self.create_timer(0.02, self._retry_pending,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._wait_timer.cancel()
+        k_pitch, k_roll = self._core.config.attitude_gains()
         self.get_logger().info(
             f'posture controller: period {self._params["period"]} s, '
-            f'wbk_form {self._params["wbk_form"]}, k_pitch {self._params["k_pitch"]}, '
-            f'k_roll {self._params["k_roll"]}, tick on {self._params["tick_source"]}')
+            f'control_mode {self._params["control_mode"]}, '
+            f'wbk_form {self._params["wbk_form"]}, k_pitch {k_pitch}, '
+            f'k_roll {k_roll}, tick on {self._params["tick_source"]}')
 
     # -- parameters
 
