@@ -28,12 +28,15 @@ state (the last joint command) and the exact input samples handed in::
     LOAD (``control_mode: adaptive``) stance feet: the admittance of
          :mod:`myrmex_control.posture_load` moves each along gravity towards its share of the
          load measured from the joint efforts (``joint_states`` effort through
-         ``myrmex_kinematics.foot_forces``); the height law regulates the height over the
+         ``myrmex_kinematics.foot_forces``), in ticks whose stance set is the previous
+         tick's; the height law regulates the height over the
          plane of the stance feet (:mod:`myrmex_control.posture_ground`), raised where the
          clearances need it.
     WTL / WSL  the command: all 18 joints, positions and velocities.
 
-Attitude law and its stability bound: :mod:`myrmex_control.posture_attitude`.
+Attitude law and its stability bound: :mod:`myrmex_control.posture_attitude`; the gains are
+``k_pitch``, ``k_roll`` (the paper's) in ``paper`` mode and ``adaptive_k_pitch``,
+``adaptive_k_roll`` in ``adaptive`` mode.
 
 Reachability: a stance step that would put any stance leg outside its joint limits or its
 reachable workspace is shortened (halved up to ``max_backoff`` times) and, if no fraction is
