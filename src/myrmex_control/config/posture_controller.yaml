@@ -5,6 +5,8 @@ posture_controller:
     tick_source: timer       # timer | imu
     k_pitch: 0.25
     k_roll: 0.5
+    adaptive_k_pitch: 0.75   # control_mode adaptive; k_pitch, k_roll are the paper's law
+    adaptive_k_roll: 0.9
     k_height: 0.25
     gain_reference_period: 0.075
     default_height: 0.1      # m, base_link above the stance feet
@@ -22,3 +24,12 @@ posture_controller:
     wait_gait_max_age: 0.02  # s; planner output this old is waited for (its period)
     max_backoff: 4
     swing_correction: true   # carry attitude/height corrections into the swing targets
+    control_mode: paper      # paper | adaptive (load sharing, height over the stance plane)
+    load_gain: 0.005         # m/s per N, adaptive: stance-foot admittance along gravity
+    load_deadband: 1.5       # N
+    max_load_rate: 0.03      # m/s
+    max_load_offset: 0.03    # m, per foot since its touchdown
+    foot_clearance: 0.0      # m, base_link over the highest stance foot
+    hip_clearance: 0.0       # m, coxa bottoms over the plane of the stance feet
+    max_height: 0.14         # m, the clearances raise the height reference up to this
+    max_raise_rate: 0.02     # m/s, how fast the clearances raise the height reference

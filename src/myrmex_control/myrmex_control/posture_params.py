@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from myrmex_control.posture import WBK_FORMS, PostureConfig
+from myrmex_control.posture_types import CONTROL_MODES, WBK_FORMS, PostureConfig
 from myrmex_ros_util.params import ParamSpec, ParamTable
 
 __all__ = ['TABLE', 'config_from_params']
@@ -14,7 +14,7 @@ __all__ = ['TABLE', 'config_from_params']
 def _check_gain_stability(values: Mapping[str, Any]) -> list[str]:
     # One period of loop delay (sensing + actuation) is assumed: stable iff K T_s / T_gain < 1.
     errors = []
-    for name in ('k_pitch', 'k_roll', 'k_height'):
+    for name in ('k_pitch', 'k_roll', 'adaptive_k_pitch', 'adaptive_k_roll', 'k_height'):
         g = float(values[name]) * float(values['period']) / float(values['gain_reference_period'])
         if g >= 1.0:
             errors.append(f'{name}: {values[name]} x period / gain_reference_period = {g:.3g} '
@@ -30,6 +30,10 @@ TABLE = ParamTable([
               'gain_reference_period', (0.0, 1.5)),
     ParamSpec('k_roll', 0.5, 'roll gain: fraction of the roll error removed per '
               'gain_reference_period', (0.0, 1.5)),
+    ParamSpec('adaptive_k_pitch', 0.75, 'pitch gain in control_mode adaptive (k_pitch is the '
+              "paper's law)", (0.0, 1.5)),
+    ParamSpec('adaptive_k_roll', 0.9, 'roll gain in control_mode adaptive (k_roll is the '
+              "paper's law)", (0.0, 1.5)),
     ParamSpec('k_height', 0.25, 'height gain, same convention as the attitude gains', (0.0, 1.0)),
     ParamSpec('gain_reference_period', 0.075, "period the gains refer to (s); the paper's T_s",
               (0.001, 1.0)),
@@ -67,6 +71,28 @@ TABLE = ParamTable([
     ParamSpec('swing_correction', True, 'move the swing targets through the attitude and '
               'height corrections made since lift-off, so that a swing lands where the planner '
               'aimed it relative to the ground'),
+    ParamSpec('control_mode', 'paper', "paper: the paper's method (attitude and height laws, "
+              'height over the mean of the stance feet); adaptive: also load sharing between '
+              'the stance feet (admittance through the position servos, forces from the joint '
+              'efforts) and the height over the plane of the stance feet with clearances',
+              choices=CONTROL_MODES),
+    ParamSpec('load_gain', 0.005, 'adaptive: admittance of a stance foot along gravity, m/s '
+              'per N of (desired share - measured normal force)', (0.0, 0.05)),
+    ParamSpec('load_deadband', 1.5, 'adaptive: force error below which a stance foot is not '
+              'moved (N)', (0.0, 20.0)),
+    ParamSpec('max_load_rate', 0.03, "adaptive: limit of a stance foot's admittance speed "
+              '(m/s)', (0.0, 0.5)),
+    ParamSpec('max_load_offset', 0.03, "adaptive: limit of a stance foot's admittance "
+              'displacement since its touchdown (m)', (0.0, 0.1)),
+    ParamSpec('foot_clearance', 0.0, 'adaptive: least height of base_link over the highest '
+              'stance foot along gravity (m); raises the height reference; 0: off', (0.0, 0.25)),
+    ParamSpec('hip_clearance', 0.0, "adaptive: least height of every coxa's lowest point "
+              'over the plane of the stance feet (m); raises the height reference; 0: off',
+              (0.0, 0.25)),
+    ParamSpec('max_height', 0.14, 'adaptive: the clearances raise the height reference up to '
+              'this (m)', (0.03, 0.25)),
+    ParamSpec('max_raise_rate', 0.02, "adaptive: the clearances' raise of the height "
+              'reference changes at most this fast (m/s)', (0.0, 0.5)),
 ], cross_checks=[_check_gain_stability])
 
 
@@ -76,6 +102,8 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         period=float(values['period']),
         k_pitch=float(values['k_pitch']),
         k_roll=float(values['k_roll']),
+        adaptive_k_pitch=float(values['adaptive_k_pitch']),
+        adaptive_k_roll=float(values['adaptive_k_roll']),
         gain_reference_period=float(values['gain_reference_period']),
         k_height=float(values['k_height']),
         default_height=float(values['default_height']),
@@ -90,4 +118,13 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         body_pose_timeout=float(values['body_pose_timeout']),
         max_backoff=int(values['max_backoff']),
         swing_correction=bool(values['swing_correction']),
+        control_mode=str(values['control_mode']),
+        load_gain=float(values['load_gain']),
+        load_deadband=float(values['load_deadband']),
+        max_load_rate=float(values['max_load_rate']),
+        max_load_offset=float(values['max_load_offset']),
+        foot_clearance=float(values['foot_clearance']),
+        hip_clearance=float(values['hip_clearance']),
+        max_height=float(values['max_height']),
+        max_raise_rate=float(values['max_raise_rate']),
     )
