@@ -17,6 +17,7 @@ from sensor_msgs.msg import Imu, JointState, MagneticField
 from myrmex_bringup.graph import NodeLaunch
 from myrmex_ros_util.params import ParameterConfigError
 from myrmex_sim.robot import JOINT_NAMES, load_robot_info
+from myrmex_sim.scenarios import SCENARIOS
 
 pytestmark = pytest.mark.integration
 
@@ -219,8 +220,7 @@ def test_lockstep_results_do_not_depend_on_timing(ros_domain: int) -> None:
     assert moved > 0.0                                      # the commands did something
 
 
-@pytest.mark.parametrize('scenario', ['platform6', 'platform3', 'blocks', 'table2_A',
-                                      'table2_B', 'table2_C', 'table2_D', 'rough'])
+@pytest.mark.parametrize('scenario', [s for s in SCENARIOS if s != 'flat'])
 def test_every_scenario_runs_in_the_node(rclpy_context: Any, scenario: str) -> None:
     h = rclpy_context
     node = _sim_node(h, scenario=scenario)

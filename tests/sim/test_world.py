@@ -256,7 +256,9 @@ def test_rough_terrain_matches_its_heightfield(robot: RobotInfo) -> None:
         c = sim.world.client
         rng = np.random.default_rng(0)
         for _ in range(20):
-            i, j = rng.integers(20, hf.heights.shape[1] - 20, 2)
+            # on the patch, clear of the robot standing before it
+            i = rng.integers(round((0.5 - hf.origin[0]) / hf.cell), hf.heights.shape[1] - 20)
+            j = rng.integers(20, hf.heights.shape[0] - 20)
             x = hf.origin[0] + i * hf.cell
             y = hf.origin[1] + j * hf.cell
             hit = pb.rayTest([x, y, 1.0], [x, y, -1.0], physicsClientId=c)[0]

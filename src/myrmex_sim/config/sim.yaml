@@ -7,7 +7,7 @@
     ground_truth_rate: 100     # Hz
     contacts_rate: 100         # Hz
     clock_rate: 100            # Hz, plus every lockstep stop
-    scenario: flat             # flat, platform6, platform3, blocks, table2_A..D, rough
+    scenario: flat             # flat, platform6, platform3, blocks, table2_A..D, rough, step
     seed: 0
     gui: false                 # headless (pybullet DIRECT)
     real_time: false           # free-run as fast as possible

@@ -103,8 +103,12 @@ SIM_PARAMS = ParamTable([
               (0.6, 60.0), read_only=True),
     ParamSpec('roughness', _OPT.roughness, 'rough: RMS terrain height, m', (0.0, 0.1),
               read_only=True),
-    ParamSpec('terrain_start', _OPT.terrain_start, 'table2_*: distance from the start to the '
-              'terrain patch, m', (0.0, 5.0), read_only=True),
+    ParamSpec('step_height', _OPT.step_height, 'step: height of the step, m', (0.001, 0.2),
+              read_only=True),
+    ParamSpec('step_length', _OPT.step_length, 'step: length of its top along x, m',
+              (0.05, 5.0), read_only=True),
+    ParamSpec('terrain_start', _OPT.terrain_start, 'table2_*, rough, step: distance from the '
+              "robot's start to the terrain feature, m", (0.0, 5.0), read_only=True),
     ParamSpec('urdf_path', '', "robot URDF ('' = myrmex_kinematics' generated URDF)",
               read_only=True),
 ], cross_checks=[_check_rates])
@@ -124,6 +128,8 @@ def config_from_params(values: Mapping[str, Any]) -> SimConfig:
         block_height=float(values['block_height']),
         block_interval=float(values['block_interval']),
         roughness=float(values['roughness']),
+        step_height=float(values['step_height']),
+        step_length=float(values['step_length']),
         terrain_start=float(values['terrain_start']),
     )
     field = values['mag_field']

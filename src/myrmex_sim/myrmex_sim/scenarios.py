@@ -1,5 +1,9 @@
 """Scenarios: the terrain, test rigs and scripts of one simulated experiment.
 
+The vocabulary, with one line each, is :func:`scenario_catalog` (:data:`SCENARIOS` its
+names). Every walking scenario puts its feature ``terrain_start`` m (0.5, the paper's
+Section VI-B) ahead of the robot, which starts on level ground facing it.
+
 =============  ===========================================================================
 name           what it is
 =============  ===========================================================================
@@ -10,9 +14,12 @@ name           what it is
                stand on pedestals so the other three feet hang above the plate.
 ``blocks``     level ground with a pad under every foot that rises and sinks on the
                d1–d7 schedule of Fig. 11.
-``table2_A``…  the four terrains of Table 2 (see :mod:`myrmex_sim.terrain`), starting
-``table2_D``   ahead of the robot.
-``rough``      a random heightfield with RMS height ``roughness`` (not in the paper).
+``table2_A``…  the four terrains of Table 2 (see :mod:`myrmex_sim.terrain`); B's gradient
+``table2_D``   directions are drawn from the seed.
+``rough``      a 2 m × 1 m random heightfield patch with RMS height ``roughness``, drawn
+               from the seed (not in the paper).
+``step``       one step up by ``step_height`` and down again ``step_length`` further (the
+               paper climbs obstacles up to 100 mm).
 =============  ===========================================================================
 
 Angles follow REP-103 in the world frame: ``pitch`` is about world y, ``roll`` about world
@@ -29,7 +36,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myrmex_sim.errors import ScenarioError
-from myrmex_sim.terrain import Terrain, flat_terrain, rough_terrain, table2_terrain
+from myrmex_sim.terrain import (
+    Terrain,
+    flat_terrain,
+    rough_terrain,
+    step_terrain,
+    table2_terrain,
+)
 
 __all__ = [
     'FIG11_EVENTS',
@@ -41,10 +54,30 @@ __all__ = [
     'ScenarioOptions',
     'fig10_profile',
     'make_scenario',
+    'scenario_catalog',
 ]
 
-SCENARIOS = ('flat', 'platform6', 'platform3', 'blocks', 'table2_A', 'table2_B', 'table2_C',
-             'table2_D', 'rough')
+_CATALOG = {
+    'flat': 'level ground',
+    'platform6': 'tilting platform, +-20 deg pitch then +-10 deg roll, six legs on it '
+                 '(Fig. 10 B)',
+    'platform3': 'tilting platform, legs 1, 3, 5 on pedestals, the others held up (Fig. 10 C)',
+    'blocks': 'a pad under each foot rising and sinking on the d1-d7 schedule (Fig. 11)',
+    'table2_A': 'Table 2 A: two gradients, 15 mm block steps, 0.8 x 1.0 m',
+    'table2_B': 'Table 2 B: steps in arbitrary directions (from the seed), 20 mm, 0.8 x 1.0 m',
+    'table2_C': 'Table 2 C: 15 mm steps on a gradient with a cross slope, 1.6 x 0.5 m',
+    'table2_D': 'Table 2 D: a 15 deg ramp, a plateau with a 45 mm gap, a side slope',
+    'rough': 'random heightfield, RMS roughness (default 10 mm) from the seed, 2.0 x 1.0 m',
+    'step': 'one step up by step_height (default 50 mm), 0.6 m long, then down',
+}
+
+
+def scenario_catalog() -> dict[str, str]:
+    """Every scenario name with a one-line description, in presentation order."""
+    return dict(_CATALOG)
+
+
+SCENARIOS = tuple(_CATALOG)
 
 
 def _smoothstep(u: float) -> float:
@@ -193,7 +226,10 @@ class ScenarioOptions:
         block_height: pad height of ``blocks``, m.
         block_interval: time between the d1–d7 events, s.
         roughness: RMS height of ``rough``, m.
-        terrain_start: distance from the robot's start to a Table 2 patch, m.
+        step_height: height of ``step``, m.
+        step_length: length of the top of ``step`` along x, m.
+        terrain_start: distance from the robot's start to the feature of ``table2_*``,
+            ``rough`` and ``step``, m.
     """
 
     platform_pitch: float = math.radians(20.0)
@@ -204,6 +240,8 @@ class ScenarioOptions:
     block_height: float = 0.03
     block_interval: float = 4.0
     roughness: float = 0.01
+    step_height: float = 0.05
+    step_length: float = 0.6
     terrain_start: float = 0.5
 
 
@@ -251,11 +289,13 @@ def make_scenario(name: str, seed: int = 0,
         return Scenario(name, flat_terrain(), blocks=blocks, duration=blocks.duration)
     if name.startswith('table2_') and name[-1] in 'ABCD' and len(name) == 8:
         return Scenario(name, table2_terrain(name[-1], opt.terrain_start, seed))
-    if name == 'rough':
-        try:
-            terrain = rough_terrain(opt.roughness, seed)
-        except ValueError as exc:
-            raise ScenarioError(str(exc)) from None
-        return Scenario(name, terrain)
+    try:
+        if name == 'rough':
+            return Scenario(name, rough_terrain(opt.roughness, seed, opt.terrain_start))
+        if name == 'step':
+            return Scenario(name, step_terrain(opt.step_height, opt.terrain_start,
+                                               opt.step_length))
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
     msg = f'scenario: {name!r} is not one of {", ".join(SCENARIOS)}'
     raise ScenarioError(msg)

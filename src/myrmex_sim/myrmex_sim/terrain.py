@@ -1,4 +1,4 @@
-"""Terrain descriptions: flat ground, the four terrains of Table 2, a random heightfield.
+"""Terrain descriptions: flat ground, the four terrains of Table 2, a random heightfield, a step.
 
 A terrain is data (:class:`Terrain`: boxes and an optional heightfield, world frame,
 metres); :mod:`myrmex_sim.world` turns it into pybullet bodies. The robot starts at the
@@ -46,7 +46,9 @@ __all__ = [
     'Table2Row',
     'Terrain',
     'flat_terrain',
+    'ROUGH_CORRELATION',
     'rough_terrain',
+    'step_terrain',
     'table2_terrain',
 ]
 
@@ -263,43 +265,89 @@ def _terrain_d(row: Table2Row, start: float, info: dict[str, float]) -> Terrain:
     return Terrain('table2_D', tuple(boxes), extent=extent, info=info)
 
 
-def rough_terrain(roughness: float, seed: int, size: float = 4.0, cell: float = 0.02,
-                  correlation: float = 0.06) -> Terrain:
-    """A random heightfield with RMS height ``roughness`` (m), deterministic for ``seed``.
+#: Horizontal correlation of :func:`rough_terrain`: standard deviation of the Gaussian that
+#: smooths its white noise, m (the heights' autocorrelation is ``exp(-r² / (4 σ²))``).
+ROUGH_CORRELATION = 0.05
 
-    White noise smoothed by a Gaussian of standard deviation ``correlation`` (m), scaled to
-    the requested RMS, zero mean; flattened to zero within 0.4 m of the robot's start (blending
-    in over the next 0.2 m) so it starts standing on level ground.
+
+def _smoothstep(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    u = np.clip(u, 0.0, 1.0)
+    out: NDArray[np.float64] = u * u * (3.0 - 2.0 * u)
+    return out
+
+
+def rough_terrain(roughness: float, seed: int, start: float = 0.5, length: float = 2.0,
+                  width: float = 1.0, cell: float = 0.02,
+                  correlation: float = ROUGH_CORRELATION) -> Terrain:
+    """A random heightfield patch with RMS height ``roughness`` (m), deterministic for ``seed``.
+
+    White noise smoothed by a Gaussian of standard deviation ``correlation`` (m). The patch
+    is ``[start, start + length]`` × ``[-width / 2, width / 2]`` (x ahead of the robot's
+    start, y across); its heights fade in from 0 over its first and last ``3 · correlation``
+    and its sides, and are zero mean with RMS ``roughness`` inside that border, so the robot
+    stands and starts on level ground ``start`` m before the patch; the grid reaches 0.6 m
+    behind the start and 0.4 m beyond the patch, level there.
 
     Args:
-        roughness: RMS height, m (0 gives a flat heightfield).
+        roughness: RMS height over the patch, m (0 gives a flat heightfield).
         seed: random seed.
-        size: side of the square patch centred on the origin, m.
+        start: x of the patch's near edge, m.
+        length: patch length along x, m.
+        width: patch width along y, m.
         cell: grid spacing, m.
-        correlation: horizontal correlation length, m.
+        correlation: horizontal correlation (smoothing sigma), m.
+
+    Raises:
+        ValueError: negative roughness, or a patch smaller than three cells.
     """
-    if roughness < 0.0 or cell <= 0.0 or size <= cell:
-        msg = f'rough terrain: need roughness >= 0 and size > cell > 0, got {roughness}'
+    if (roughness < 0.0 or cell <= 0.0 or correlation <= 0.0
+            or min(length, width) <= 6 * correlation + 3 * cell):
+        msg = (f'rough terrain: need roughness >= 0, correlation > 0 and a patch wider '
+               f'than its faded border, got roughness {roughness}, correlation {correlation}, '
+               f'{length} x {width} m, cell {cell}')
         raise ValueError(msg)
-    n = int(round(size / cell)) + 1
+    x0, x1 = -0.6, start + length + 0.4
+    half_w = width / 2 + 0.3
+    nx = int(math.ceil((x1 - x0) / cell)) + 1
+    ny = 2 * int(math.ceil(half_w / cell)) + 1
+    xs = x0 + np.arange(nx) * cell
+    ys = (np.arange(ny) - (ny - 1) / 2) * cell
     rng = np.random.default_rng(seed)
-    white = rng.normal(0.0, 1.0, (n, n))
-    sigma = max(correlation / cell, 1e-6)
+    white = rng.normal(0.0, 1.0, (ny, nx))
+    sigma = correlation / cell
     radius = int(math.ceil(3 * sigma))
     k = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma) ** 2)
     k /= k.sum()
     pad = np.pad(white, radius, mode='wrap')
     smooth = np.apply_along_axis(lambda r: np.convolve(r, k, mode='valid'), 1, pad)
     smooth = np.apply_along_axis(lambda c: np.convolve(c, k, mode='valid'), 0, smooth)
-    smooth -= smooth.mean()
-    std = float(smooth.std())
-    heights = smooth * (roughness / std if std > 0 else 0.0)
-    coords = (np.arange(n) - (n - 1) / 2) * cell
-    X, Y = np.meshgrid(coords, coords)
-    r = np.hypot(X, Y)
-    blend = np.clip((r - 0.4) / 0.2, 0.0, 1.0)
-    heights = heights * blend
-    hf = Heightfield(heights, cell, (-(n - 1) / 2 * cell, -(n - 1) / 2 * cell))
-    half = (n - 1) / 2 * cell
-    return Terrain('rough', heightfield=hf, ground=False, extent=(-half, half, -half, half),
-                   info={'roughness': roughness, 'correlation': correlation, 'cell': cell})
+    X, Y = np.meshgrid(xs, ys)
+    fade = 3 * correlation
+    window = (_smoothstep((X - start) / fade) * _smoothstep((start + length - X) / fade)
+              * _smoothstep((width / 2 - np.abs(Y)) / fade))
+    full = window >= 1.0
+    field = smooth - float(np.mean(smooth[full]))
+    rms = float(np.sqrt(np.mean(field[full] ** 2)))
+    heights = field * window * (roughness / rms if rms > 0 else 0.0)
+    hf = Heightfield(heights, cell, (x0, float(ys[0])))
+    return Terrain('rough', heightfield=hf, ground=False,
+                   extent=(start, start + length, -width / 2, width / 2),
+                   info={'roughness': roughness, 'correlation': correlation, 'cell': cell,
+                         'seed': float(seed)})
+
+
+def step_terrain(height: float, start: float = 0.5, length: float = 0.6,
+                 width: float = 1.0) -> Terrain:
+    """One step up by ``height`` (m) at ``start`` and down again ``length`` m further.
+
+    A box ``length`` × ``width`` (x × y, centred across) on the ground plane.
+
+    Raises:
+        ValueError: a height or size that is not positive.
+    """
+    if height <= 0.0 or length <= 0.0 or width <= 0.0:
+        msg = f'step terrain: need height, length and width > 0, got {height}, {length}, {width}'
+        raise ValueError(msg)
+    box = Box((start + length / 2, 0.0, height / 2), (length / 2, width / 2, height / 2))
+    return Terrain('step', (box,), extent=(start, start + length, -width / 2, width / 2),
+                   info={'height': height, 'length': length, 'width': width})
