@@ -164,7 +164,7 @@ def check_experiments(words: list[str]) -> None:
 
     args = _parse_with(cli._parse, words)
     if args is not None and not _is_placeholder(args.name):
-        assert args.name in experiment_names() | {'all', 'list'}, (
+        assert args.name in experiment_names() | set(cli.COMMANDS), (
             f'{args.name!r}: no such experiment')
 
 

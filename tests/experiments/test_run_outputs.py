@@ -74,8 +74,9 @@ def test_two_demos_at_once_write_their_own_folders_and_bags_every_reader_decodes
         written = {p.name for p in folder.iterdir()}
         assert _listed(out, folder) == written == {
             'bag_control', 'control.log', 'control.npz', 'metrics.json', 'demo.png'}
-        # Each metric beside the paper's value and a verdict.
-        assert re.search(r'pitch_p95_deg +[-\d.e]+ +paper ±0\.35 .*(met|NOT MET)', out), out
+        # Each metric beside the paper's value and a verdict (nan: 1.5 s of walking from the
+        # start 0.5 m before terrain A do not reach the patch).
+        assert re.search(r'pitch_p95_deg +([-\d.e]+|nan) +paper ±0\.35 .*(met|NOT MET)', out), out
         assert 'negative: the CoG was that far outside' in out
         # Progress only when it changes.
         progress = [line for line in out.splitlines() if ' sim ' in line and '/' in line]

@@ -5,8 +5,11 @@ Usage::
     experiments list                 # the experiments and the figures they reproduce
     experiments terrain_a            # one experiment -> output/terrain_a/<stamp>/
     experiments all                  # every experiment
-    experiments demo                 # make demo: terrain A with posture control
+    experiments demo                 # make demo: from flat ground onto terrain A and across
     experiments demo --duration 2    # the same, cut to 2 s of walking
+    experiments matrix               # issue 15's cases x methods x 10 runs, resumable
+    experiments matrix --backend closed_loop --runs 3 --shard 0/2   # fast, in two halves
+    experiments report               # the matrix's table into README.md, a PNG per case
 
 Each experiment starts the graph (the simulator in lockstep mode and the control nodes, each
 its own process, through :class:`myrmex_bringup.launcher.Launcher`), drives it with
@@ -39,7 +42,7 @@ import time
 from types import FrameType
 from typing import Any
 
-from myrmex_bringup.experiments.analysis import analyse
+from myrmex_bringup.experiments.analysis import FRONT_FOOT_X, analyse
 from myrmex_bringup.experiments.spec import EXPERIMENTS, WALK_SPEED, Experiment, Run, Setpoint
 from myrmex_bringup.experiments.targets import judge, metrics_table
 
@@ -93,11 +96,21 @@ def _feet_fn() -> Any:
     return lambda q: mk.fk(model, q)
 
 
-def _scenario(run: Run) -> Any:
-    from myrmex_sim.scenarios import ScenarioOptions, make_scenario
+def sim_config(run: Run) -> Any:
+    """The simulator configuration of ``run``: the ``sim`` node's defaults, the run's scenario
+    and its ``sim`` parameters (those the node has; the lockstep ones are added later)."""
+    from myrmex_sim.params import SIM_PARAMS, config_from_params
 
-    options = ScenarioOptions(terrain_start=float(run.sim.get('terrain_start', 0.5)))
-    return make_scenario(run.scenario, int(run.sim.get('seed', 0)), options)
+    names = {s.name for s in SIM_PARAMS}
+    values = {k: v for k, v in run.sim.items() if k in names}
+    return config_from_params(SIM_PARAMS.validated({**values, 'scenario': run.scenario}))
+
+
+def _scenario(run: Run) -> Any:
+    from myrmex_sim.scenarios import make_scenario
+
+    cfg = sim_config(run)
+    return make_scenario(run.scenario, cfg.seed, cfg.options)
 
 
 def _settled(run: Run, hold: Setpoint) -> Any:
@@ -144,9 +157,12 @@ def plan_experiment(exp: Experiment) -> tuple[list[tuple[Run, float, Any]], dict
                 hold = schedule(0.0)
         elif exp.kind == 'walk' and run.scenario != 'flat':
             terrain = _scenario(run).terrain
-            x_end = terrain.extent[1] if terrain.extent else 1.0
             params['extent'] = terrain.extent
-            duration = (x_end + 0.15) / WALK_SPEED
+            if not duration:
+                # Until the whole robot has left the patch (its rear feet are as far behind
+                # the body centre as the front ones are ahead), plus 5 cm.
+                x_end = terrain.extent[1] if terrain.extent else 1.0
+                duration = (x_end + FRONT_FOOT_X + 0.05) / WALK_SPEED
         plan.append((run, duration, _settled(run, hold)))
     return plan, params
 
@@ -186,6 +202,40 @@ def _walk_start(exp: Experiment, run: Run, rec: Any) -> float:
     return 0.0
 
 
+def execute_run(exp: Experiment, run: Run, duration: float, schedule: Any, out: Path,
+                domain_id: int | None, namespace: str = '', bag: bool = False,
+                period: float | None = None, truth_attitude: bool = False,
+                ) -> tuple[Any, dict[str, float]]:
+    """Run one run of ``exp`` on the graph (log and bag into ``out``); the recording and its
+    timing (wall s, sim s, real-time factor)."""
+    from myrmex_bringup.experiments.nodes.runner import graph_for, run_graph
+
+    overrides = {k: dict(v) for k, v in run.overrides.items()}
+    if period is not None:
+        overrides.setdefault('posture_controller', {})['period'] = period
+    ctl_period = float(overrides.get('posture_controller', {}).get('period', 0.075))
+    sim = {**SIM_LOCKSTEP, 'lockstep_period': ctl_period, **run.sim}
+    bag_dir = out / f'bag_{run.label}' if bag else None
+    if bag_dir is not None and bag_dir.exists():
+        shutil.rmtree(bag_dir)
+    nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir,
+                      truth_attitude)
+    total = run.settle + duration
+    tag = f'[{exp.name}/{run.label}]'
+    _out(f'{tag} scenario {run.scenario}, {total:.1f} s of sim time')
+
+    def progress(text: str) -> None:
+        _out(f'{tag} {text}')
+
+    with (out / f'{run.label}.log').open('w') as log:
+        result = run_graph(nodes, schedule, total, namespace, domain_id, log,
+                           progress=progress, truth_imu=truth_attitude)
+    _out(f'{tag} done: {result.sim_time:.1f} s sim in {result.wall:.1f} s wall')
+    return result.recording, {'wall_s': round(result.wall, 1),
+                              'sim_s': round(result.sim_time, 2),
+                              'real_time_factor': round(result.sim_time / result.wall, 2)}
+
+
 def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace: str,
                    bag: bool, period: float | None, analyse_only: bool = False,
                    truth_attitude: bool = False,
@@ -196,7 +246,6 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
     folders of ``out`` this call wrote. ``analyse_only`` reads the recordings already in
     ``out``; ``max_duration`` caps each run's sim time after its settle time (s).
     """
-    from myrmex_bringup.experiments.nodes.runner import graph_for, run_graph
     from myrmex_bringup.experiments.plots import plot_experiment
     from myrmex_bringup.experiments.record import Recording
 
@@ -213,36 +262,21 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
             recordings[run.label] = rec
             t0[run.label] = _walk_start(exp, run, rec)
             continue
-        overrides = {k: dict(v) for k, v in run.overrides.items()}
-        if period is not None:
-            overrides.setdefault('posture_controller', {})['period'] = period
-        ctl_period = float(overrides.get('posture_controller', {}).get('period', 0.075))
-        sim = {**SIM_LOCKSTEP, 'lockstep_period': ctl_period, **run.sim}
-        bag_dir = out / f'bag_{run.label}' if bag else None
-        if bag_dir is not None and bag_dir.exists():
-            shutil.rmtree(bag_dir)
-        nodes = graph_for(run.scenario, sim, overrides, run.gait, namespace, bag_dir,
-                          truth_attitude)
-        total = run.settle + duration
-        _out(f'[{exp.name}/{run.label}] scenario {run.scenario}, {total:.1f} s of sim time')
-        tag = f'[{exp.name}/{run.label}]'
-
-        def progress(text: str, tag: str = tag) -> None:
-            _out(f'{tag} {text}')
-
-        with (out / f'{run.label}.log').open('w') as log:
-            result = run_graph(nodes, schedule, total, namespace, domain_id, log,
-                               progress=progress, truth_imu=truth_attitude)
-        rec = result.recording
+        rec, runs_info[run.label] = execute_run(
+            exp, run, duration, schedule, out, domain_id, namespace, bag, period,
+            truth_attitude)
         rec.save(out / f'{run.label}.npz')
         recordings[run.label] = rec
         t0[run.label] = _walk_start(exp, run, rec)
-        runs_info[run.label] = {'wall_s': round(result.wall, 1),
-                                'sim_s': round(result.sim_time, 2),
-                                'real_time_factor': round(result.sim_time / result.wall, 2)}
-        _out(f'[{exp.name}/{run.label}] done: {result.sim_time:.1f} s sim in '
-             f'{result.wall:.1f} s wall')
     metrics = analyse(exp.kind, recordings, t0, params, _feet_fn())
+    if exp.kind == 'walk':
+        from myrmex_bringup.experiments.matrix import walk_extras
+
+        for label, rec in recordings.items():
+            t, gt = rec.series('gt')
+            extras = walk_extras(t, gt, t0[label], params.get('extent'))
+            metrics[label].update({k: extras[k] for k in ('crossed', 'fell') if k in extras})
+            metrics[label]['walked_m'] = extras['distance_30s_m']
     extra: dict[str, Any] = {}
     if exp.kind == 'platform':
         import numpy as np
@@ -279,7 +313,9 @@ def _json(value: Any) -> Any:
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='experiments', description=__doc__.split('\n\n')[0])
-    parser.add_argument('name', help="experiment name, 'all' or 'list'")
+    parser.add_argument('name', help="experiment name, 'all', 'list', 'matrix' (issue 15's "
+                        "cases x methods x runs) or 'report' (the matrix's table into the "
+                        'README)')
     parser.add_argument('--output', default='output', help='output folder (default: output)')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
@@ -295,7 +331,88 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--duration', type=float, default=None, metavar='S',
                         help='at most S s of sim time per run after its settle time (a quick '
                              'look: the metrics then cover only that)')
+    matrix = parser.add_argument_group('matrix and report')
+    matrix.add_argument('--cases', default='all',
+                        help='matrix: comma-separated cases (default: all; see --list-cases)')
+    matrix.add_argument('--methods', default='all',
+                        help='matrix: comma-separated methods (default: all)')
+    matrix.add_argument('--runs', type=int, default=10, help='matrix: runs per case and method')
+    matrix.add_argument('--shard', default='0/1', metavar='I/N',
+                        help='matrix: take every N-th run from the I-th (N parallel processes; '
+                             'each holds a free ROS domain, or uses --domain-id + I)')
+    matrix.add_argument('--backend', choices=('graph', 'closed_loop'), default='graph',
+                        help='matrix: the whole graph over DDS (default) or the in-process '
+                             'closed loop (fast, walking cases only, for development)')
+    matrix.add_argument('--force', action='store_true',
+                        help='matrix: rerun runs that already have a result')
+    matrix.add_argument('--list-cases', action='store_true',
+                        help='matrix: print the cases and methods and exit')
+    matrix.add_argument('--readme', default='README.md',
+                        help='report: the README whose results table is rewritten')
     return parser.parse_args(argv)
+
+
+#: Names besides the experiments that ``experiments`` takes.
+COMMANDS = ('all', 'list', 'matrix', 'report')
+
+
+def _matrix(args: argparse.Namespace) -> int:
+    from myrmex_bringup.experiments import matrix
+
+    if args.list_cases:
+        for case in matrix.CASES.values():
+            _out(f'case   {case.name:<15} {case.scenario:<10} {case.title}')
+        for method in matrix.METHODS.values():
+            _out(f'method {method.name:<15} {method.description}')
+        return 0
+    cases = list(matrix.CASES) if args.cases == 'all' else args.cases.split(',')
+    methods = list(matrix.METHODS) if args.methods == 'all' else args.methods.split(',')
+    try:
+        index, count = (int(v) for v in args.shard.split('/'))
+        if args.backend == 'closed_loop':
+            cases = [c for c in cases if c not in matrix.CASES or matrix.CASES[c].walking]
+        keys = matrix.plan_matrix(cases, methods, args.runs, (index, count))
+    except ValueError as exc:
+        sys.stderr.write(f'experiments: {exc}\n')
+        return 2
+    if args.backend == 'closed_loop':
+        return _run_matrix(args, keys, None)
+    if args.domain_id is not None:
+        return _run_matrix(args, keys, args.domain_id + index)
+    # Each process holds a free domain (lock file), so shards in several shells never share.
+    with _domain(args) as domain:
+        return _run_matrix(args, keys, domain)
+
+
+def _run_matrix(args: argparse.Namespace, keys: Sequence[Any], domain: int | None) -> int:
+    from myrmex_bringup.experiments import matrix
+
+    def on_graph(exp: Experiment, folder: Path) -> tuple[Any, float, dict[str, Any]]:
+        plan, _ = plan_experiment(exp)
+        run, duration, schedule = plan[0]
+        rec, info = execute_run(exp, run, duration, schedule, folder, domain, args.namespace)
+        return rec, _walk_start(exp, run, rec), info
+
+    def on_closed_loop(exp: Experiment, folder: Path) -> tuple[Any, float, dict[str, Any]]:
+        from myrmex_bringup.experiments.closed_loop import run_closed_loop
+
+        plan, _ = plan_experiment(exp)
+        run, duration, schedule = plan[0]
+        return run_closed_loop(run, duration, schedule), run.settle, {}
+
+    execute = on_graph if args.backend == 'graph' else on_closed_loop
+    start = time.monotonic()
+    done = 0
+    try:
+        for _ in matrix.run_matrix(keys, Path(args.output), args.backend, execute, args.force,
+                                   _out):
+            done += 1
+    except OSError as exc:
+        sys.stderr.write(f'experiments: matrix stopped: {exc}\n')
+        return 1
+    _out(f'experiments: matrix: {done} of {len(keys)} runs made in '
+         f'{time.monotonic() - start:.0f} s')
+    return 0
 
 
 def _interrupt(signum: int, frame: FrameType | None) -> None:
@@ -329,6 +446,19 @@ def _domain(args: argparse.Namespace) -> contextlib.AbstractContextManager[int |
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``experiments``; returns the exit code."""
     args = _parse(argv)
+    if args.name == 'matrix':
+        return _matrix(args)
+    if args.name == 'report':
+        from myrmex_bringup.experiments.report import write_report
+
+        try:
+            lines = write_report(Path(args.output), Path(args.readme))
+        except (ValueError, OSError) as exc:
+            sys.stderr.write(f'experiments: {exc}\n')
+            return 1
+        for line in lines:
+            _out(line)
+        return 0
     if args.name == 'list':
         for exp in EXPERIMENTS.values():
             _out(f'{exp.name:<16} {exp.figure:<11} {exp.description}')

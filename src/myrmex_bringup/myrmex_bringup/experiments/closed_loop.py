@@ -137,10 +137,10 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         ``contacts``) and the controller's ``attitude_error`` (roll, pitch, rad), for
         :func:`myrmex_bringup.experiments.analysis.analyse`.
     """
+    from myrmex_bringup.experiments.cli import sim_config
     import myrmex_kinematics as mk
     from myrmex_sim.robot import JOINT_NAMES, load_robot_info
-    from myrmex_sim.scenarios import ScenarioOptions
-    from myrmex_sim.sim import SimConfig, Simulator
+    from myrmex_sim.sim import Simulator
 
     params: dict[str, dict[str, Any]] = {k: dict(v) for k, v in run.overrides.items()}
     for node, values in (overrides or {}).items():
@@ -157,9 +157,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
     mahony = MahonyFilter(fusion_params.config_from_params(fusion_values)) if fusion else None
     mag_timeout = float(fusion_values['mag_timeout'])
     model = mk.load_model()
-    options = ScenarioOptions(terrain_start=float(run.sim.get('terrain_start', 0.5)))
-    sim_cfg = SimConfig(scenario=run.scenario, seed=int(run.sim.get('seed', 0)),
-                        options=options)
+    sim_cfg = sim_config(run)
     rec = Recording()
     core = PostureCore(model, posture_cfg)
     state = PostureState()

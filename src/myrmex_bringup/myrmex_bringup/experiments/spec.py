@@ -178,16 +178,9 @@ def _trajectory(t: float) -> Setpoint:
 NO_CONTROL = {'posture_controller': {'attitude_control': False}}
 
 
-# The Table 2 patches start right under the robot (the paper starts on flat ground ahead of
-# them): started on flat ground 0.3 m before terrain A, the simulated robot stalls with its
-# front feet at the patch's first step (0.06 m in 21 s; src/myrmex_control/README.md,
-# Experiments), while started on the patch it walks over it.
-WALK_SIM = {'terrain_start': 0.0}
-
-
 def _walk_runs(scenario: str, duration: float) -> tuple[Run, ...]:
-    return (Run('control', scenario, duration, walk(), sim=WALK_SIM),
-            Run('no_control', scenario, duration, walk(), sim=WALK_SIM, overrides=NO_CONTROL))
+    return (Run('control', scenario, duration, walk()),
+            Run('no_control', scenario, duration, walk(), overrides=NO_CONTROL))
 
 
 EXPERIMENTS: dict[str, Experiment] = {}
@@ -224,5 +217,6 @@ _register(Experiment(
     'walk_flat', 'Sec. VI-A', 'walking 0.5 m on flat ground at 0.06 m/s with posture control',
     (Run('control', 'flat', 0.5 / WALK_SPEED, walk()),), 'walk'))
 _register(Experiment(
-    'demo', 'Fig. 14(A)', 'walking over terrain A with posture control (make demo)',
-    (Run('control', 'table2_A', 0.0, walk(), sim=WALK_SIM),), 'walk'))
+    'demo', 'Fig. 14(A)', 'from flat ground 0.5 m before terrain A onto it and across it, '
+    'with posture control (make demo)',
+    (Run('control', 'table2_A', 0.0, walk()),), 'walk'))
