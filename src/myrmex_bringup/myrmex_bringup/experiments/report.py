@@ -19,7 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from myrmex_bringup.experiments.matrix import BACKEND_FOLDERS, CASES, METHODS, Case
+from myrmex_bringup.experiments.matrix import (
+    BACKEND_FOLDERS,
+    CASES,
+    METHODS,
+    Case,
+    applicable_overrides,
+)
 
 __all__ = ['BEGIN', 'END', 'aggregate', 'load_results', 'results_table', 'verdict',
            'write_report']
@@ -144,6 +150,9 @@ def results_table(agg: Mapping[tuple[str, str], Mapping[str, Any]],
         '|---|---|---|---|---|---|---|---|---|---|',
     ]
     notes: dict[str, int] = {}
+    # A method none of whose switches this build has runs as the default does.
+    unbuilt = {m for m in methods if METHODS[m].overrides
+               and not applicable_overrides(METHODS[m])[0]}
     for name in cases:
         case = CASES[name]
         for n, method in enumerate(methods):
@@ -151,7 +160,9 @@ def results_table(agg: Mapping[tuple[str, str], Mapping[str, Any]],
             head = (f'| {case.title} |' if n == 0 else '| |')
             tail = f'| {case.paper} | {case.target} |' if n == 0 else '| | |'
             if stats is None:
-                lines.append(f'{head} {method} | 0 | | | | {tail} not run |')
+                why = ('not run: this build lacks its switches, so it is the default'
+                       if method in unbuilt else 'not run')
+                lines.append(f'{head} {method} | 0 | | | | {tail} {why} |')
                 continue
             label = method
             if stats['missing']:
