@@ -47,7 +47,11 @@ def fusion(rclpy_context):
 
     from myrmex_control.nodes.fusion_node import ImuFusionNode
 
-    node = rclpy_context.add(ImuFusionNode(context=rclpy_context.context))
+    # The samples carry stamps of their own time line (t0 = 100 s), not the node clock's:
+    # these tests are about the filter, so the time rule is opened wide
+    # (tests/faults/test_time_rule.py tests the rule).
+    node = rclpy_context.add(ImuFusionNode(context=rclpy_context.context, parameter_overrides=[
+        Parameter('future_tolerance', value=10.0), Parameter('max_age', value=0.0)]))
     probe = rclpy_context.node('fusion_probe')
     received = []
     probe.create_subscription(Imu, 'imu/data', received.append, 10)

@@ -25,7 +25,8 @@ Why Mahony (Mahony, Hamel, Pflimlin, IEEE TAC 2008, "explicit complementary filt
 
 The gyro is integrated with the exact quaternion exponential over ``dt``.
 
-Inputs are checked, never trusted: a non-finite or mis-shaped gyro sample, or a ``dt`` that is
+Inputs are checked, never trusted: a non-finite or mis-shaped gyro sample, a rate beyond the
+gyro's range (``max_rate``), or a ``dt`` that is
 not positive and finite, raises :class:`~myrmex_control.errors.FusionInputError` and leaves the
 state unchanged; a non-finite or zero accelerometer or magnetometer sample is skipped (the
 update runs without it, ``FusionStatus`` says so); a ``dt`` longer than ``max_dt`` (a gap in
@@ -85,6 +86,8 @@ class FusionConfig:
             world frame, before it is compared with gravity, s (0: none).
         bias_limit: bound on each component of the bias estimate, rad/s.
         max_dt: longest step integrated, s; a longer gap re-initialises the attitude.
+        max_rate: largest angular rate accepted on any axis, rad/s (the gyro's range: a
+            larger reading is a fault, not motion).
         declination: magnetic declination, rad (east positive), so that world y is true
             north as REP-103 ENU wants.
         gravity: magnitude of gravity, m/s^2.
@@ -99,6 +102,7 @@ class FusionConfig:
     accel_tau: float = 0.05
     bias_limit: float = 0.2
     max_dt: float = 0.1
+    max_rate: float = math.radians(2000.0)  # ITG-3200 full scale
     declination: float = 0.0
     gravity: float = STANDARD_GRAVITY
 
@@ -109,6 +113,7 @@ class FusionConfig:
             'accel_gate_low': self.accel_gate_low >= 0.0,
             'accel_gate_high': self.accel_gate_high > self.accel_gate_low,
             'bias_limit': self.bias_limit > 0.0, 'max_dt': self.max_dt > 0.0,
+            'max_rate': self.max_rate > 0.0,
             'declination': abs(self.declination) <= math.pi,
             'gravity': self.gravity > 0.0,
         }
@@ -297,6 +302,10 @@ class MahonyFilter:
         w = _vector('gyro', gyro)
         if not np.all(np.isfinite(w)):
             msg = f'gyro: non-finite sample {w.tolist()}'
+            raise FusionInputError(msg)
+        if float(np.max(np.abs(w))) > self.config.max_rate:
+            msg = (f'gyro: {w.tolist()} rad/s is beyond the gyro range '
+                   f'({self.config.max_rate:.2f} rad/s)')
             raise FusionInputError(msg)
         if not (math.isfinite(dt) and dt > 0.0):
             msg = f'dt: expected a positive finite step, got {dt!r} s'

@@ -43,6 +43,13 @@ TABLE = ParamTable([
     ParamSpec('bias_limit', 0.2, 'bound of each gyro-bias component (rad/s)', (0.001, 2.0)),
     ParamSpec('max_dt', 0.1, 'longest gap between imu/data_raw stamps that is integrated (s); '
               'a longer gap re-initialises the attitude from accel + mag', (0.005, 10.0)),
+    ParamSpec('max_rate', math.radians(2000.0), 'largest angular rate accepted on any axis '
+              '(rad/s): the gyro range (ITG-3200: 2000 deg/s); a larger sample is refused',
+              (0.1, 100.0)),
+    ParamSpec('future_tolerance', 0.05, 'imu/data_raw stamped further than this ahead of the '
+              'node clock is refused (s)', (0.0, 10.0)),
+    ParamSpec('max_age', 1.0, 'imu/data_raw stamped older than this (node clock) is refused '
+              '(s); 0: no bound', (0.0, 3600.0)),
     ParamSpec('mag_timeout', 0.1, 'imu/mag samples further than this from the imu/data_raw '
               'stamp are not used (s)', (0.0, 10.0)),
     ParamSpec('input_timeout', 0.5, 'no imu/data_raw for this long (node clock) is reported '
@@ -70,5 +77,6 @@ def config_from_params(values: Mapping[str, Any]) -> FusionConfig:
         accel_tau=float(values['accel_tau']),
         bias_limit=float(values['bias_limit']),
         max_dt=float(values['max_dt']),
+        max_rate=float(values['max_rate']),
         declination=float(values['declination']),
     )

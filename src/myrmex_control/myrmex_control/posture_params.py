@@ -66,6 +66,19 @@ TABLE = ParamTable([
               'while its newest gait/swing_targets or gait/body_twist is this old or older '
               '(the planner period), once the planner has been heard (s); 0: do not wait for '
               'the planner', (0.0, 1.0)),
+    ParamSpec('future_tolerance', 0.05, 'an input stamped further than this ahead of the node '
+              'clock is refused, and a stored one the clock has fallen behind is not used (s)',
+              (0.0, 10.0)),
+    ParamSpec('max_input_age', 1.0, 'an input stamped older than this (node clock) is refused '
+              'at the door (s); 0: no bound', (0.0, 3600.0)),
+    ParamSpec('quat_tolerance', 0.01, 'a body_pose or imu/data quaternion whose norm is further '
+              'than this from 1 is refused; within it, it is normalised', (0.0, 0.5)),
+    ParamSpec('min_height', 0.03, 'body_pose heights below this are clamped to it (m): the '
+              'lowest body the nominal stance reaches within the joint limits', (0.0, 0.25)),
+    ParamSpec('max_height', 0.20, 'body_pose heights above this are clamped to it (m): the '
+              'highest body the nominal stance reaches within the joint limits', (0.03, 0.3)),
+    ParamSpec('max_tilt', 0.35, 'body_pose roll and pitch references are clamped to +-this '
+              '(rad); the nominal stance reaches 28 deg of roll', (0.0, 1.0)),
     ParamSpec('max_backoff', 4, 'halvings of an infeasible stance step before holding',
               (0, 10)),
     ParamSpec('swing_correction', True, 'move the swing targets through the attitude and '

@@ -9,30 +9,39 @@ raw sample, with the raw sample's header, and ``/diagnostics`` every ``diagnosti
 
 Time steps come from the samples' header stamps (the sensor's clock, sim time in sim), so the
 filter is independent of message delivery jitter. The latest ``imu/mag`` sample is used if its
-stamp is within ``mag_timeout`` of the raw sample's. Rejected samples (non-finite gyro,
-out-of-order or repeated stamps) are dropped, counted in the diagnostics and logged with a
-throttle.
+stamp is within ``mag_timeout`` of the raw sample's. Stamps follow the time rule of
+:mod:`myrmex_kinematics.nodes.stamps`: a sample stamped more than ``future_tolerance`` ahead
+of the node clock or more than ``max_age`` behind it, or not after the last accepted one, is
+refused and never becomes the reference for the next step. Rejected samples (those, a
+non-finite gyro, a rate beyond ``max_rate``) are dropped, counted in the diagnostics and
+logged with a throttle.
+
+Diagnostics (checked every 0.1 s wall, published on change): ERROR when no sample was
+accepted for ``input_timeout`` (node clock) or every sample of the last second was refused,
+WARN when some were, OK otherwise.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, MagneticField
-from std_msgs.msg import Header
 
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter, orientation_covariance
 from myrmex_control.fusion_params import TABLE, config_from_params
 from myrmex_kinematics.quaternion import quat_to_euler
+from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
+from myrmex_ros_util.health import ERROR, OK, WARN, WindowedRate
 from myrmex_ros_util.params import ParameterConfigError
 from myrmex_ros_util.spinning import run_node
+from myrmex_ros_util.stamps import StampGate
 
 NOMINAL_DT = 0.01  # s, the IMU board's 100 Hz; used only for the very first sample
 SENSOR_DEPTH = 200  # samples kept for the callback: 2 s at 100 Hz
@@ -49,17 +58,18 @@ class ImuFusionNode(Node):
         super().__init__('imu_fusion', **kwargs)
         self._params = TABLE.declare(self, on_change=self._on_params)
         self._filter = MahonyFilter(config_from_params(self._params.values))
-        self._last_stamp: float | None = None
+        self._gate = StampGate(float(self._params['future_tolerance']),
+                               float(self._params['max_age']), ordered=True)
         self._mag: np.ndarray | None = None
         self._mag_stamp = -math.inf
-        self._last_rx_ns: int | None = None
+        self._last_ok_ns: int | None = None
         self._counts = {'published': 0, 'rejected': 0, 'accel_skipped': 0, 'mag_skipped': 0,
                         'reinitialized': 0}
         self._last_reject = ''
+        self._window = WindowedRate(1.0)
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(Imu, 'imu/data', reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         # The sensor-data profile (best effort, volatile) with a deeper history: a process
         # starved of CPU for a moment must not lose gyro samples, which nothing can replace.
         sensor = QoSProfile(depth=SENSOR_DEPTH, reliability=qos_profile_sensor_data.reliability,
@@ -67,32 +77,45 @@ class ImuFusionNode(Node):
                             history=qos_profile_sensor_data.history)
         self.create_subscription(Imu, 'imu/data_raw', self._on_raw, sensor)
         self.create_subscription(MagneticField, 'imu/mag', self._on_mag, sensor)
-        self.create_timer(float(self._params['diagnostics_period']), self._on_diagnostics)
+        self._diagnostics = DiagnosticsReporter(self, 'imu_fusion', 'myrmex', self._status,
+                                                float(self._params['diagnostics_period']))
         self.get_logger().info(
             f'imu_fusion: Mahony kp {self._params["kp"]}, ki {self._params["ki"]}, '
             f'magnetometer {"on" if self._params["use_mag"] else "off"}')
 
     def _on_params(self, values: Any) -> None:
         self._filter.config = config_from_params(values)
+        self._gate.future_tolerance = float(values['future_tolerance'])
+        self._gate.max_age = float(values['max_age'])
 
     def _on_mag(self, msg: MagneticField) -> None:
+        stamp = _stamp_s(msg.header)
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if not (now - float(self._params['max_age']) <= stamp
+                <= now + float(self._params['future_tolerance'])):
+            self.get_logger().warning(f'imu/mag sample refused: stamp {stamp:.6f} s, clock '
+                                      f'{now:.6f} s', throttle_duration_sec=2.0)
+            return
         f = msg.magnetic_field
         self._mag = np.array([f.x, f.y, f.z], dtype=float)
-        self._mag_stamp = _stamp_s(msg.header)
+        self._mag_stamp = stamp
 
     def _reject(self, reason: str) -> None:
         self._counts['rejected'] += 1
         self._last_reject = reason
+        self._window.add(time.monotonic(), bad=1)
         self.get_logger().warning(f'imu/data_raw sample rejected: {reason}',
                                   throttle_duration_sec=2.0)
 
     def _on_raw(self, msg: Imu) -> None:
-        self._last_rx_ns = self.get_clock().now().nanoseconds
+        now_ns = self.get_clock().now().nanoseconds
         stamp = _stamp_s(msg.header)
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            self._reject(f'stamp {stamp:.6f} s not after the previous {self._last_stamp:.6f} s')
+        previous = self._gate.last
+        reason = self._gate.check(stamp, now_ns * 1e-9)
+        if reason:
+            self._reject(reason)
             return
-        dt = NOMINAL_DT if self._last_stamp is None else stamp - self._last_stamp
+        dt = NOMINAL_DT if self._gate.step is None else self._gate.step
         g, a = msg.angular_velocity, msg.linear_acceleration
         mag = None
         if (self._params['use_mag'] and self._mag is not None
@@ -101,9 +124,11 @@ class ImuFusionNode(Node):
         try:
             q = self._filter.update([g.x, g.y, g.z], [a.x, a.y, a.z], mag, dt)
         except FusionInputError as exc:
+            self._gate.last = previous  # a refused sample is no reference either
             self._reject(str(exc))
             return
-        self._last_stamp = stamp
+        self._last_ok_ns = now_ns
+        self._window.add(time.monotonic(), good=1)
         status = self._filter.status
         if status.accel_rejected:
             self._counts['accel_skipped'] += 1
@@ -130,31 +155,31 @@ class ImuFusionNode(Node):
         self._pub.publish(out)
         self._counts['published'] += 1
 
-    def _on_diagnostics(self) -> None:
-        now = self.get_clock().now()
+    def _status(self, now_ns: int) -> Status:
         timeout_ns = float(self._params['input_timeout']) * 1e9
-        level, message = DiagnosticStatus.OK, 'ok'
-        if self._last_rx_ns is None:
-            level, message = DiagnosticStatus.WARN, 'no imu/data_raw received yet'
-        elif now.nanoseconds - self._last_rx_ns > timeout_ns:
-            age = (now.nanoseconds - self._last_rx_ns) * 1e-9
-            level, message = DiagnosticStatus.ERROR, f'imu/data_raw stale: last {age:.2f} s ago'
-
-        elif self._last_reject:
-            level, message = DiagnosticStatus.WARN, f'rejected samples; last: {self._last_reject}'
-        self._last_reject = ''
-        status = DiagnosticStatus(level=level, name='imu_fusion', hardware_id='myrmex',
-                                  message=message)
-        values = [KeyValue(key=k, value=str(v)) for k, v in self._counts.items()]
+        good, bad = self._window.counts(time.monotonic())
+        level, message = OK, 'ok'
+        if self._last_ok_ns is None:
+            level, message = WARN, 'no imu/data_raw accepted yet'
+            if bad:
+                level = ERROR
+                message += f'; last refused: {self._last_reject}'
+        elif now_ns - self._last_ok_ns > timeout_ns:
+            age = (now_ns - self._last_ok_ns) * 1e-9
+            level, message = ERROR, f'no usable imu/data_raw for {age:.2f} s: not publishing'
+            if bad:
+                message += f'; last refused: {self._last_reject}'
+        elif bad:
+            level = ERROR if not good else WARN
+            message = f'{bad} of {good + bad} samples refused in 1 s; last: {self._last_reject}'
+        values: dict[str, object] = dict(self._counts)
+        values['refused_last_1s'] = bad
         bias = self._filter.bias
-        values.append(KeyValue(key='gyro_bias_rad_s',
-                               value=f'{bias[0]:.5f} {bias[1]:.5f} {bias[2]:.5f}'))
+        values['gyro_bias_rad_s'] = f'{bias[0]:.5f} {bias[1]:.5f} {bias[2]:.5f}'
         if self._filter.q is not None:
             roll, pitch, yaw = (math.degrees(x) for x in quat_to_euler(self._filter.q))
-            values.append(KeyValue(key='rpy_deg', value=f'{roll:.2f} {pitch:.2f} {yaw:.2f}'))
-        status.values = values
-        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
-                                               status=[status]))
+            values['rpy_deg'] = f'{roll:.2f} {pitch:.2f} {yaw:.2f}'
+        return level, message, values
 
 
 def main(args: list[str] | None = None) -> int:

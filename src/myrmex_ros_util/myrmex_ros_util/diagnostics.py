@@ -1,0 +1,90 @@
+"""One ``/diagnostics`` status per node, checked on wall time, published on change.
+
+:class:`DiagnosticsReporter` asks the node for its status every ``check_period`` wall
+seconds (a steady-clock timer, so it keeps running when ``/clock`` stops), publishes it at
+once when the level or message changes and otherwise every ``period``
+(:class:`~myrmex_ros_util.health.Report`). Under ``use_sim_time`` it also watches the
+node clock: a clock that has not moved for ``clock_timeout`` wall seconds (the simulator died
+or paused) turns the status into an ERROR saying so. rclpy is imported only when a reporter
+is built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+import time
+from typing import Any
+
+from myrmex_ros_util.health import ERROR, ClockWatch, Report
+
+__all__ = ['CHECK_PERIOD', 'CLOCK_TIMEOUT', 'DiagnosticsReporter', 'Status']
+
+CHECK_PERIOD = 0.1  # s (wall) between status checks: a change is published within this
+CLOCK_TIMEOUT = 1.0  # s (wall) of a node clock standing still before it is reported
+
+#: (level, message, values) of a status; level is a DiagnosticStatus level (0..3).
+Status = tuple[int, str, Mapping[str, object]]
+
+
+class DiagnosticsReporter:
+    """Publishes a node's status on ``/diagnostics``.
+
+    Args:
+        node: the rclpy node.
+        name, hardware_id: fields of the DiagnosticStatus.
+        compute: called with the node clock time (ns); returns the status now.
+        period: wall seconds between repeats of an unchanged status.
+        publisher: an existing ``/diagnostics`` publisher (default: one is created).
+        check_period: wall seconds between checks.
+        clock_timeout: wall seconds a stopped sim clock is tolerated.
+    """
+
+    def __init__(self, node: Any, name: str, hardware_id: str,
+                 compute: Callable[[int], Status], period: float = 1.0,
+                 publisher: Any = None, check_period: float = CHECK_PERIOD,
+                 clock_timeout: float = CLOCK_TIMEOUT) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock
+        from rclpy.clock_type import ClockType
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.node = node
+        self.name = name
+        self.hardware_id = hardware_id
+        self.compute = compute
+        self.report = Report(period)
+        self.watch = ClockWatch(clock_timeout)
+        self.sim_time = bool(node.get_parameter('use_sim_time').value)
+        self.publisher = publisher if publisher is not None else node.create_publisher(
+            DiagnosticArray, '/diagnostics',
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.timer = node.create_timer(check_period, self.check,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.last_level = -1
+
+    def status(self) -> Status:
+        """The status now, the stopped-clock check included."""
+        now_ns = self.node.get_clock().now().nanoseconds
+        level, message, values = self.compute(now_ns)
+        if self.sim_time:
+            stalled = self.watch.stalled_for(now_ns, time.monotonic())
+            if stalled > self.watch.timeout:
+                level = ERROR
+                message = (f'clock stopped: node time {now_ns * 1e-9:.3f} s has not moved for '
+                           f'{stalled:.1f} s (no /clock?); ' + message)
+        return level, message, values
+
+    def check(self) -> None:
+        """Compute the status; publish it if it changed or is due."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        from std_msgs.msg import Header
+
+        level, message, values = self.status()
+        if not self.report.due(level, message, time.monotonic()):
+            return
+        self.last_level = level
+        status = DiagnosticStatus(level=level, name=self.name, hardware_id=self.hardware_id,
+                                  message=message)
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        stamp = self.node.get_clock().now().to_msg()
+        self.publisher.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
