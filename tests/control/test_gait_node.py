@@ -120,11 +120,17 @@ def test_joint_state_efforts_reach_the_planner_only_when_every_joint_has_one(rcl
     effort list does not match its names (none, as from the HMI bus) gives unknown loads."""
     import numpy as np
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
 
     node, _, _, _ = gait
     q = [float(x) for x in MODEL.q_stand.reshape(18)]
     tau = [0.01 * k for k in range(18)]
+    now = node.get_clock().now().to_msg()
     node._on_joint_states(JointState(name=list(JOINT_NAMES), position=q, effort=tau))
+    assert np.isnan(node._effort).all()  # unstamped (stamp 0): refused by the time rule
+    node._on_joint_states(JointState(header=Header(stamp=now), name=list(JOINT_NAMES),
+                                     position=q, effort=tau))
     np.testing.assert_allclose(node._effort.reshape(18), tau)
-    node._on_joint_states(JointState(name=list(JOINT_NAMES), position=q, effort=tau[:6]))
+    node._on_joint_states(JointState(header=Header(stamp=now), name=list(JOINT_NAMES),
+                                     position=q, effort=tau[:6]))
     assert np.isnan(node._effort).all()

@@ -31,12 +31,15 @@ import struct
 from myrmex_hw.errors import ImuProtocolError
 
 __all__ = [
+    'ACCEL_MAX_COUNTS',
     'BAUD',
     'FLAG_ACCEL_FAIL',
     'FLAG_GYRO_FAIL',
     'FLAG_MAG_NEW',
     'FLAG_MAG_OVERFLOW',
     'FRAME_LEN',
+    'GYRO_MAX_COUNTS',
+    'MAG_MAX_COUNTS',
     'SYNC',
     'VERSION',
     'FrameReader',
@@ -44,6 +47,7 @@ __all__ = [
     'crc16_xmodem',
     'decode_frame',
     'encode_frame',
+    'sample_faults',
 ]
 
 SYNC = b'\xa5\x5a'
@@ -193,3 +197,32 @@ class FrameReader:
             self._last_seq = sample.seq
             out.append(sample)
         return out
+
+
+#: Largest magnitude of a genuine reading, counts. ADXL345 full resolution at +-16 g is 13 bits
+#: (-4096..4095); the ITG-3200's +-2000 deg/s at 14.375 LSB/(deg/s) is +-28750, +6 % for its
+#: sensitivity tolerance; HMC5883L outputs -2048..2047 (-4096 = overflow).
+ACCEL_MAX_COUNTS = 4096
+GYRO_MAX_COUNTS = 30500
+MAG_MAX_COUNTS = 2048
+
+
+def sample_faults(sample: ImuSample) -> tuple[str, bool]:
+    """Why ``sample``'s accelerometer or gyro reading cannot be used ('' if it can), and
+    whether its magnetometer triple can.
+
+    A read-failed flag, or a count beyond the sensor's range (a railed or garbled reading),
+    rejects that sensor.
+    """
+    reasons = []
+    if sample.flags & FLAG_ACCEL_FAIL:
+        reasons.append('accelerometer read failed (board flag)')
+    elif max(abs(c) for c in sample.accel) > ACCEL_MAX_COUNTS:
+        reasons.append(f'accelerometer {sample.accel} counts beyond +-{ACCEL_MAX_COUNTS}')
+    if sample.flags & FLAG_GYRO_FAIL:
+        reasons.append('gyro read failed (board flag)')
+    elif max(abs(c) for c in sample.gyro) > GYRO_MAX_COUNTS:
+        reasons.append(f'gyro {sample.gyro} counts beyond +-{GYRO_MAX_COUNTS}')
+    mag_ok = sample.mag_new and not sample.flags & FLAG_MAG_OVERFLOW and all(
+        -MAG_MAX_COUNTS <= c < MAG_MAX_COUNTS for c in sample.mag)
+    return '; '.join(reasons), mag_ok

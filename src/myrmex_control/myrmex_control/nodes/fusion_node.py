@@ -10,7 +10,7 @@ raw sample, with the raw sample's header, and ``/diagnostics`` every ``diagnosti
 Time steps come from the samples' header stamps (the sensor's clock, sim time in sim), so the
 filter is independent of message delivery jitter. The latest ``imu/mag`` sample is used if its
 stamp is within ``mag_timeout`` of the raw sample's. Stamps follow the time rule of
-:mod:`myrmex_kinematics.nodes.stamps`: a sample stamped more than ``future_tolerance`` ahead
+:mod:`myrmex_ros_util.stamps`: a sample stamped more than ``future_tolerance`` ahead
 of the node clock or more than ``max_age`` behind it, or not after the last accepted one, is
 refused and never becomes the reference for the next step. Rejected samples (those, a
 non-finite gyro, a rate beyond ``max_rate``) are dropped, counted in the diagnostics and

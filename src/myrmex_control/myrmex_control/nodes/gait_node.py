@@ -21,22 +21,24 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
 
 from myrmex_control.errors import GaitError
 from myrmex_control.gait import GaitPlanner, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
+from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
+from myrmex_ros_util.health import OK, WARN, WindowedRate
 from myrmex_ros_util.params import ParameterConfigError
 from myrmex_ros_util.spinning import run_node
+from myrmex_ros_util.stamps import StampGate
 
 #: History depth of the joint_states subscription (samples).
 JOINT_STATES_DEPTH = 100
@@ -59,12 +61,14 @@ class GaitPlannerNode(Node):
         self._effort = np.full((6, 3), math.nan)
         self._q_rx_ns: int | None = None
         self._rejected = 0
+        self._refused = WindowedRate(1.0)
+        self._last_refusal = ''
+        self._js_gate = StampGate()
         self._ticks = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_swing = self.create_publisher(JointState, 'gait/swing_targets', reliable)
         self._pub_twist = self.create_publisher(TwistStamped, 'gait/body_twist', reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, reliable)
         # A deep queue: in lockstep the samples come in bursts, and each may start a tick.
         js_qos = QoSProfile(depth=JOINT_STATES_DEPTH,
@@ -77,7 +81,8 @@ class GaitPlannerNode(Node):
         self._on_samples = self._params['tick_source'] == 'joint_states'
         if not self._on_samples:
             self.create_timer(1.0 / float(self._params['rate']), self._on_timer)
-        self.create_timer(float(self._params['diagnostics_period']), self._on_diagnostics)
+        self._diagnostics = DiagnosticsReporter(self, 'gait_planner', 'myrmex', self._status,
+                                                float(self._params['diagnostics_period']))
         self.get_logger().info(
             f'gait planner: {self._params["gait"]}, cycle {self._params["cycle_time"]} s, '
             f'top speed {self._params["max_speed"]} m/s, {self._params["rate"]} Hz')
@@ -91,10 +96,23 @@ class GaitPlannerNode(Node):
             self._cmd = VelocityCommand(now, float(msg.linear.x), float(msg.linear.y),
                                         float(msg.angular.z))
         except GaitError as exc:
-            self._rejected += 1
-            self.get_logger().warning(f'{exc}: refused', throttle_duration_sec=2.0)
+            self._refuse(f'cmd_vel: {exc}')
+
+    def _refuse(self, reason: str) -> None:
+        self._rejected += 1
+        self._last_refusal = reason
+        self._refused.add(time.monotonic(), bad=1)
+        self.get_logger().warning(f'{reason}: refused', throttle_duration_sec=2.0)
 
     def _on_joint_states(self, msg: JointState) -> None:
+        # The time rule at the door, and no non-finite angle into the planner.
+        stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        reason = self._js_gate.check(stamp_s, self.get_clock().now().nanoseconds * 1e-9)
+        if not reason and not all(math.isfinite(p) for p in msg.position):
+            reason = 'a position is not finite'
+        if reason:
+            self._refuse(f'joint_states: {reason}')
+            return
         efforts = msg.effort if len(msg.effort) == len(msg.name) else ()
         for k, (name, pos) in enumerate(zip(msg.name, msg.position, strict=False)):
             index = _JOINT_INDEX.get(name)
@@ -137,31 +155,29 @@ class GaitPlannerNode(Node):
         for message in self._planner.status.messages:
             self.get_logger().warning(message, throttle_duration_sec=2.0)
 
-    def _on_diagnostics(self) -> None:
-        now = self.get_clock().now()
+    def _status(self, now_ns: int) -> Status:
         st = self._planner.status
-        level, message = DiagnosticStatus.OK, st.mode.value
-        if st.messages or self._rejected:
-            level = DiagnosticStatus.WARN
-            message = '; '.join(st.messages) or f'{self._rejected} cmd_vel refused'
-        status = DiagnosticStatus(level=level, name='gait_planner', hardware_id='myrmex',
-                                  message=message)
-        status.values = [
-            KeyValue(key='mode', value=st.mode.value),
-            KeyValue(key='gait', value=self._planner.active_config.gait),
-            KeyValue(key='phase', value=f'{st.phase:.3f}'),
-            KeyValue(key='swing_legs', value=''.join(
-                str(i + 1) for i in range(6) if st.swing[i])),
-            KeyValue(key='command_limited', value=str(st.limited).lower()),
-            KeyValue(key='command_stale', value=str(st.stale_command).lower()),
-            KeyValue(key='cmd_vel_refused', value=str(self._rejected)),
-            KeyValue(key='joint_states', value='none' if self._q_rx_ns is None else 'ok'),
-            KeyValue(key='ticks', value=str(self._ticks)),
-            KeyValue(key='liftoff_waits', value=str(self._planner.liftoff_waits)),
-            KeyValue(key='liftoff_wait_timeouts', value=str(self._planner.liftoff_timeouts)),
-        ]
-        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
-                                               status=[status]))
+        level, message = OK, st.mode.value
+        refused = self._refused.counts(time.monotonic())[1]
+        texts = list(st.messages)
+        if refused:
+            texts.append(f'{refused} inputs refused in 1 s; last: {self._last_refusal}')
+        if texts:
+            level, message = WARN, '; '.join(texts)
+        values = {
+            'mode': st.mode.value,
+            'gait': self._planner.active_config.gait,
+            'phase': f'{st.phase:.3f}',
+            'swing_legs': ''.join(str(i + 1) for i in range(6) if st.swing[i]),
+            'command_limited': str(st.limited).lower(),
+            'command_stale': str(st.stale_command).lower(),
+            'inputs_refused': str(self._rejected),
+            'joint_states': 'none' if self._q_rx_ns is None else 'ok',
+            'ticks': str(self._ticks),
+            'liftoff_waits': str(self._planner.liftoff_waits),
+            'liftoff_wait_timeouts': str(self._planner.liftoff_timeouts),
+        }
+        return level, message, values
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ rate equal to the IMU rate with the least latency). The clock is read once per t
 own time, then runs with what it has (meant for the simulator's lockstep mode, where sim
 time stands still until the tick's command); its stamp stays the tick time.
 
-The door (:mod:`myrmex_control.input_gate`, :mod:`myrmex_kinematics.nodes.stamps`): an input
+The door (:mod:`myrmex_control.input_gate`, :mod:`myrmex_ros_util.stamps`): an input
 stamped more than ``future_tolerance`` ahead of the node clock or more than
 ``max_input_age`` behind it is refused; a stored input that the clock has fallen behind
 (stamped in the future of the tick) is not used, so the core holds and reports it missing.

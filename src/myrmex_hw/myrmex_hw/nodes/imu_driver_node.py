@@ -3,6 +3,15 @@
 A reader thread owns the port: it parses frames (corrupt ones are dropped and counted),
 queues the samples and wakes the executor through a guard condition. A lost port is
 reopened every ``reconnect_period`` s. Values are calibrated to SI in ``imu_link``.
+
+Nothing the board did not measure is published: a sample whose accelerometer or gyro carries
+the board's read-failed flag or a count beyond the sensor's range
+(:func:`myrmex_hw.imu_protocol.sample_faults`) is dropped, and so is one whose stamp breaks
+the time rule (:mod:`myrmex_ros_util.stamps`: ahead of the node clock, too old, or
+not after the last). A magnetometer triple that is not new, overflowed or out of range is not
+published. ``/diagnostics`` (checked every 0.1 s wall, published on change): ERROR when the
+port is lost or no frame arrived for ``silence_timeout`` s, ERROR when half or more of the last
+second's frames were corrupt, missing or refused, WARN when any were, OK otherwise.
 """
 
 from __future__ import annotations
@@ -10,9 +19,9 @@ from __future__ import annotations
 import queue
 import sys
 import threading
+import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import Imu, MagneticField
@@ -20,10 +29,13 @@ from sensor_msgs.msg import Imu, MagneticField
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.imu_calibration import ImuCalibration, load_imu_calibration
 from myrmex_hw.imu_clock import BoardClock
-from myrmex_hw.imu_protocol import FrameReader, ImuSample
+from myrmex_hw.imu_protocol import FrameReader, ImuSample, sample_faults
 from myrmex_hw.transport import SerialTransport
+from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
+from myrmex_ros_util.health import ERROR, OK, WARN, WindowedRate, level_from_ratio
 from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
 from myrmex_ros_util.spinning import run_node
+from myrmex_ros_util.stamps import StampGate
 
 __all__ = ['PARAMS', 'ImuDriverNode', 'main']
 
@@ -36,8 +48,12 @@ PARAMS = ParamTable([
     ParamSpec('frame_id', 'imu_link', 'frame of imu/data_raw and imu/mag', read_only=True),
     ParamSpec('reconnect_period', 0.5, 'seconds between attempts to reopen a lost port',
               range=(0.05, 30.0), read_only=True),
-    ParamSpec('diagnostics_period', 1.0, 'seconds between /diagnostics messages',
-              range=(0.1, 60.0), read_only=True),
+    ParamSpec('diagnostics_period', 1.0, 'seconds between repeats of an unchanged '
+              '/diagnostics status (a change is published at once)', range=(0.1, 60.0),
+              read_only=True),
+    ParamSpec('silence_timeout', 0.2, 'seconds (wall) without a frame from the board before '
+              'it is reported silent (ERROR); 20 sample periods at 100 Hz',
+              range=(0.02, 10.0)),
 ])
 
 
@@ -96,7 +112,6 @@ class ImuDriverNode(Node):
             self.params['calibration_file'] or None)
         self.imu_pub = self.create_publisher(Imu, 'imu/data_raw', 10)
         self.mag_pub = self.create_publisher(MagneticField, 'imu/mag', 10)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.guard = self.create_guard_condition(self._drain)
         self.transport = SerialTransport(self.params['port'], self.params['baudrate'])
         try:
@@ -107,9 +122,17 @@ class ImuDriverNode(Node):
         self.reader = _Reader(self.transport, self.params['reconnect_period'],
                               self.guard.trigger)
         self.published = 0
+        self.refused = 0
+        self.last_refusal = ''
         self.board_clock = BoardClock()
+        self.stamps = StampGate(ordered=True)
         self.lost = not self.transport.is_open
-        self.create_timer(self.params['diagnostics_period'], self._diagnostics)
+        self.last_frame = time.monotonic()
+        self._window = WindowedRate(1.0)
+        self._seen = (0, 0)  # parser crc_errors + seq_gaps, published + refused at last check
+        self._diagnostics = DiagnosticsReporter(self, 'imu_driver: IMU board',
+                                                str(self.params['port']), self._status,
+                                                self.params['diagnostics_period'])
         self.reader.start()
 
     def _drain(self) -> None:
@@ -128,10 +151,22 @@ class ImuDriverNode(Node):
                 continue
             self._publish(item)
 
+    def _refuse(self, reason: str) -> None:
+        self.refused += 1
+        self.last_refusal = reason
+        self.get_logger().warning(f'IMU sample dropped: {reason}', throttle_duration_sec=2.0)
+
     def _publish(self, sample: ImuSample) -> None:
-        reading = self.calibration.convert(sample)
+        self.last_frame = time.monotonic()
         now = self.get_clock().now()
         t = self.board_clock.stamp(sample.t_ms, now.nanoseconds * 1e-9)
+        reason, mag_ok = sample_faults(sample)
+        if not reason:
+            reason = self.stamps.check(t, now.nanoseconds * 1e-9)
+        if reason:
+            self._refuse(reason)
+            return
+        reading = self.calibration.convert(sample)
         stamp = Time(nanoseconds=round(t * 1e9), clock_type=now.clock_type).to_msg()
         cal = self.calibration
         msg = Imu()
@@ -147,7 +182,7 @@ class ImuDriverNode(Node):
             msg.linear_acceleration_covariance[4 * k] = float(cal.accel_variance[k])
         self.imu_pub.publish(msg)
         self.published += 1
-        if reading.mag is not None:
+        if reading.mag is not None and mag_ok:
             mag = MagneticField()
             mag.header = msg.header
             mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (
@@ -156,24 +191,30 @@ class ImuDriverNode(Node):
                 mag.magnetic_field_covariance[4 * k] = float(cal.mag_variance[k])
             self.mag_pub.publish(mag)
 
-    def _diagnostics(self) -> None:
+    def _status(self, now_ns: int) -> Status:
         p = self.reader.parser
-        status = DiagnosticStatus(name='imu_driver: IMU board',
-                                  hardware_id=str(self.params['port']))
-        values = {'samples_published': self.published, 'crc_errors': p.crc_errors,
-                  'bytes_skipped': p.bytes_skipped, 'sequence_gaps': p.seq_gaps,
-                  'port_losses': self.reader.losses, 'reconnects': self.reader.reconnects,
-                  'board_clock_resets': self.board_clock.resets}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        wall = time.monotonic()
+        bad_total, good_total = p.crc_errors + p.seq_gaps + self.refused, self.published
+        self._window.add(wall, good=good_total - self._seen[1], bad=bad_total - self._seen[0])
+        self._seen = (bad_total, good_total)
+        good, bad = self._window.counts(wall)
+        silent = wall - self.last_frame
+        values = {'samples_published': self.published, 'samples_refused': self.refused,
+                  'crc_errors': p.crc_errors, 'bytes_skipped': p.bytes_skipped,
+                  'sequence_gaps': p.seq_gaps, 'port_losses': self.reader.losses,
+                  'reconnects': self.reader.reconnects,
+                  'board_clock_resets': self.board_clock.resets,
+                  'bad_frames_last_1s': bad, 'good_frames_last_1s': good}
         if self.lost:
-            status.level, status.message = DiagnosticStatus.ERROR, 'port lost, reconnecting'
-        elif p.crc_errors or p.seq_gaps:
-            status.level, status.message = DiagnosticStatus.WARN, 'corrupt or missing frames'
-        else:
-            status.level, status.message = DiagnosticStatus.OK, 'ok'
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(msg)
+            return ERROR, 'port lost, reconnecting', values
+        if silent > float(self.params['silence_timeout']):
+            return ERROR, f'board silent: no frame for {silent:.2f} s', values
+        level = level_from_ratio(self._window.bad_ratio(wall), 0.0, 0.5)
+        if level == OK:
+            return OK, 'ok', values
+        last = self.last_refusal or p.last_error or 'sequence gap'
+        message = f'{bad} of {good + bad} frames corrupt, missing or refused in 1 s; last: {last}'
+        return (WARN if level == WARN else ERROR), message, values
 
     def destroy_node(self) -> None:
         """Stop the reader thread and close the port, then destroy the node."""
