@@ -57,7 +57,7 @@ class DiagnosticsReporter:
         self.sim_time = bool(node.get_parameter('use_sim_time').value)
         self.publisher = publisher if publisher is not None else node.create_publisher(
             DiagnosticArray, '/diagnostics',
-            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))  # type: ignore[no-untyped-call]
         self.timer = node.create_timer(check_period, self.check,
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.last_level = -1
