@@ -95,7 +95,8 @@ def test_worker_cycles_and_converts():
         samples = [s for s in drain(worker, 15) if isinstance(s, JointSample)]
     finally:
         worker.stop()
-    assert samples[0].names == JOINT_NAMES
+    # A servo's first reading is published once a second one confirms it.
+    assert samples[0].names == () and samples[1].names == JOINT_NAMES
     assert samples[-1].positions[0] == pytest.approx(100 / 651.8986)
     assert all(math.isfinite(v) for v in samples[-1].velocities)
     assert bus.log and all(t == targets for t in bus.log)

@@ -151,7 +151,7 @@ def test_servo_bridge_end_to_end_with_faults(rclpy_context, launch_nodes, tmp_pa
         pos = last_positions(probe)
         assert all(abs(pos[name] - truth[name]) < 0.01 for name in pos)
         assert int(probe.diag_value('commands_rejected')) >= 4
-        assert int(probe.diag_value('timeouts leg2_femur (id 5)')) > 0
+        assert int(probe.diag_value('timeouts_total')) > 0
         assert int(probe.diag_value('reconnects')) >= 1
     finally:
         emu.stop()

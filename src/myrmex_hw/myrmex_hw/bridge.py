@@ -23,7 +23,8 @@ from myrmex_hw.bus import CycleResult, ServoBus
 from myrmex_hw.calibration import JOINT_NAMES, ServoCalibration
 from myrmex_hw.errors import CalibrationError, HwError, TransportError
 
-__all__ = ['BusWorker', 'CommandGate', 'GateDecision', 'JointSample', 'WorkerEvent']
+__all__ = ['PENDING', 'BusWorker', 'CommandGate', 'GateDecision', 'JointSample',
+           'ReadingFilter', 'WorkerEvent']
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,106 @@ class CommandGate:
         self.last_command_time = None
 
 
+#: :meth:`ReadingFilter.judge` of a servo's first reading, before a second confirms it.
+PENDING = 'pending'
+
+
+@dataclass
+class _Reference:
+    t: float  # s, when the accepted reading was taken
+    q: float  # rad, the accepted reading
+    low: float  # rad, the range the goals since then span (the reading included)
+    high: float
+
+
+@dataclass
+class _Candidate:
+    t: float
+    q: float
+    count: int
+
+
+class ReadingFilter:
+    """Plausibility of servo readings against the servo's speed and its goals.
+
+    A reading of a servo is accepted when it is within ``max_speed * dt + tolerance`` of
+    the last accepted reading (``dt`` since that reading) and inside the range spanned by
+    that reading and every goal written since, widened by ``tolerance`` (a servo moves
+    towards its goal, not away from it). Only accepted readings become the reference, so a
+    corrupt value never moves it. A servo moved by something else (by hand while released,
+    a push) is followed again once ``confirm`` consecutive rejected readings agree with each
+    other at the servo's speed; the first readings of a servo need the same confirmation.
+
+    Args:
+        max_speed: the servo's speed, rad/s.
+        tolerance: rad, for gear backlash, load and the host's timing of the reading.
+        confirm: agreeing readings that re-establish the reference.
+    """
+
+    def __init__(self, max_speed: float, tolerance: float = 0.05, confirm: int = 3) -> None:
+        self.max_speed = max_speed
+        self.tolerance = tolerance
+        self.confirm = confirm
+        self._ref: dict[int, _Reference] = {}
+        self._cand: dict[int, _Candidate] = {}
+        self._goal: dict[int, float] = {}
+        self.reacquired = 0
+
+    def goal(self, servo: int, q: float) -> None:
+        """A goal (rad) written to ``servo``."""
+        self._goal[servo] = q
+        ref = self._ref.get(servo)
+        if ref is not None:
+            ref.low, ref.high = min(ref.low, q), max(ref.high, q)
+
+    def forget(self) -> None:
+        """Drop every reference (the port was lost: anything may have happened)."""
+        self._ref.clear()
+        self._cand.clear()
+
+    def reference(self, servo: int) -> tuple[float, float] | None:
+        """(t, q) of the last accepted reading of ``servo``."""
+        ref = self._ref.get(servo)
+        return None if ref is None else (ref.t, ref.q)
+
+    def judge(self, servo: int, t: float, q: float) -> str:
+        """Judge the reading ``q`` (rad) of ``servo`` at ``t`` (s).
+
+        Returns '' when accepted, :data:`PENDING` for a first reading awaiting its
+        confirmation, otherwise why the reading is implausible.
+        """
+        ref = self._ref.get(servo)
+        if ref is not None:
+            reach = self.max_speed * max(0.0, t - ref.t) + self.tolerance
+            inside = ref.low - self.tolerance <= q <= ref.high + self.tolerance
+            if abs(q - ref.q) <= reach and inside:
+                self._accept(servo, t, q)
+                return ''
+            reason = (f'reading {q:.3f} rad: the servo was at {ref.q:.3f} rad {t - ref.t:.3f} s '
+                      f'ago, its goals span [{ref.low:.3f}, {ref.high:.3f}] rad, and it moves at '
+                      f'most {self.max_speed:.2f} rad/s')
+        else:
+            reason = PENDING
+        cand = self._cand.get(servo)
+        if cand is not None and abs(q - cand.q) <= (
+                self.max_speed * max(0.0, t - cand.t) + self.tolerance):
+            cand = _Candidate(t, q, cand.count + 1)
+        else:
+            cand = _Candidate(t, q, 1)
+        self._cand[servo] = cand
+        if cand.count >= (self.confirm if ref is not None else 2):
+            if ref is not None:
+                self.reacquired += 1
+            self._accept(servo, t, q)
+            return ''
+        return reason
+
+    def _accept(self, servo: int, t: float, q: float) -> None:
+        goal = self._goal.get(servo, q)
+        self._ref[servo] = _Reference(t, q, min(q, goal), max(q, goal))
+        self._cand.pop(servo, None)
+
+
 @dataclass(frozen=True)
 class JointSample:
     """Joint positions read in one cycle (radians), only joints that answered validly.
@@ -155,6 +256,7 @@ class JointSample:
         velocities: finite-difference rates (rad/s), NaN when unknown.
         result: the raw bus cycle.
         read_time: ``time.monotonic()`` when the cycle's replies were read (s).
+        implausible: servo id -> why its reading was rejected by the :class:`ReadingFilter`.
     """
 
     names: tuple[str, ...]
@@ -162,6 +264,7 @@ class JointSample:
     velocities: tuple[float, ...]
     result: CycleResult
     read_time: float = math.nan
+    implausible: dict[int, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -190,12 +293,15 @@ class BusWorker:
         period: minimum cycle period (s); 0 runs cycles back to back.
         reconnect_period: seconds between reopen attempts.
         notify: called from the worker thread when output is queued.
-        max_speed: readings implying a faster joint (rad/s) are discarded as corrupt.
+        max_speed: the servo speed (rad/s) readings are judged against
+            (:class:`ReadingFilter`).
+        tolerance: rad of slack in that judgement.
     """
 
     def __init__(self, bus: ServoBus, calibration: ServoCalibration, targets: Targets,
                  period: float = 0.0, reconnect_period: float = 0.5,
-                 notify: Callable[[], None] | None = None, max_speed: float = 20.0) -> None:
+                 notify: Callable[[], None] | None = None, max_speed: float = 8.2,
+                 tolerance: float = 0.05) -> None:
         self.bus = bus
         self.calibration = calibration
         self.targets = targets
@@ -203,6 +309,7 @@ class BusWorker:
         self.reconnect_period = reconnect_period
         self.notify = notify or (lambda: None)
         self.max_speed = max_speed
+        self.filter = ReadingFilter(max_speed, tolerance)
         self.out: queue.Queue[JointSample | WorkerEvent] = queue.Queue(maxsize=1000)
         self.dropped = 0
         self.crash = ''
@@ -217,7 +324,6 @@ class BusWorker:
         self._release = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._last: dict[int, tuple[float, float]] = {}
 
     def start(self) -> None:
         """Start the thread."""
@@ -283,12 +389,14 @@ class BusWorker:
                 if self._release.is_set():
                     self._release.clear()
                     self.bus.release()
-                result = self.bus.cycle(self.targets())
+                targets = self.targets()
+                self._note_goals(targets)
+                result = self.bus.cycle(targets)
             except TransportError as exc:
                 self.bus.close()
                 self.connected = False
                 self.last_error = str(exc)
-                self._last.clear()
+                self.filter.forget()
                 self._put(WorkerEvent('lost', str(exc)))
                 continue
             except HwError as exc:
@@ -322,32 +430,41 @@ class BusWorker:
         self.reconnects += 1
         self._put(WorkerEvent('reconnected', f'{len(alive)} of {len(self.bus.ids)} servos answer'))
 
+    def _note_goals(self, targets: dict[int, int] | None) -> None:
+        for i, tick in (targets or {}).items():
+            joint = self.calibration.by_id.get(i)
+            if joint is not None:
+                self.filter.goal(i, joint.to_rad(tick))
+
     def _sample(self, result: CycleResult, t: float) -> JointSample:
         for i in result.timeouts:
             self.timeouts[i] = self.timeouts.get(i, 0) + 1
         for i in result.errors:
             self.errors[i] = self.errors.get(i, 0) + 1
         names, pos, vel = [], [], []
+        implausible: dict[int, str] = {}
         for joint in self.calibration:
             tick = result.positions.get(joint.servo_id)
             if tick is None:
                 continue
             q = joint.to_rad(tick)
-            prev = self._last.get(joint.servo_id)
+            prev = self.filter.reference(joint.servo_id)
+            # No checksum protects an HMI reply: a reading the servo cannot have reached
+            # from its last accepted one is a corrupted value, not motion.
+            reason = self.filter.judge(joint.servo_id, t, q)
+            if reason == PENDING:
+                continue
+            if reason:
+                self.implausible += 1
+                implausible[joint.servo_id] = reason
+                continue
             v = math.nan
             if prev is not None and t > prev[0]:
                 v = (q - prev[1]) / (t - prev[0])
-                if abs(v) > self.max_speed and t - prev[0] < 0.5:
-                    # No checksum protects an HMI reply: a jump faster than any servo
-                    # can move is a corrupted reading, not motion.
-                    self.implausible += 1
-                    self.errors[joint.servo_id] = self.errors.get(joint.servo_id, 0) + 1
-                    continue
-            self._last[joint.servo_id] = (t, q)
             names.append(joint.name)
             pos.append(q)
             vel.append(v)
-        return JointSample(tuple(names), tuple(pos), tuple(vel), result, t)
+        return JointSample(tuple(names), tuple(pos), tuple(vel), result, t, implausible)
 
 
 def limits_from_model(q_lower: NDArray[np.float64],

@@ -10,6 +10,15 @@ and every position read back, with the protocol's minimum number of transactions
 
 Bus faults never raise out of ``cycle`` except :class:`~myrmex_hw.errors.TransportError`
 (port lost); timeouts and corrupt replies are reported in :class:`CycleResult`.
+
+Replies are validated against the frames the host expects, never taken on trust. HMI (no
+checksum on the two reply bytes): a frame's echo must match the request byte for byte
+(header, id, parameters, checksum), and its reply counts only when the next frame's header
+and command byte follow exactly seven bytes later (for the last frame: the read-back ends
+there, no byte more), so a byte lost or inserted anywhere costs the frame it hit, and the
+parser resynchronises on the next frame's echo. Dynamixel: header, CRC, instruction (status),
+id and parameter length are checked; a status packet that fails its CRC is reported as an
+error of the servo it names, not as silence.
 """
 
 from __future__ import annotations
@@ -43,6 +52,7 @@ class CycleResult:
         timeouts: ids that did not answer.
         errors: ids whose reply was corrupt or reported an error, with the reason.
         written: ids whose target was put on the wire this cycle.
+        resyncs: times the parser had to realign on a frame boundary in this cycle.
         wire_time: seconds the cycle's bytes occupy the line.
         duration: seconds the cycle took (host clock).
     """
@@ -51,8 +61,18 @@ class CycleResult:
     timeouts: list[int] = field(default_factory=list)
     errors: dict[int, str] = field(default_factory=dict)
     written: list[int] = field(default_factory=list)
+    resyncs: int = 0
     wire_time: float = 0.0
     duration: float = 0.0
+
+
+def _expected_start(starts: Sequence[int | None], k: int) -> int:
+    """Where frame ``k`` of a read-back would start, from the frames before it found."""
+    for j in range(k - 1, -1, -1):
+        found = starts[j]
+        if found is not None:
+            return found + hmi.FRAME_LEN * (k - j)
+    return hmi.FRAME_LEN * k
 
 
 class ServoBus(Protocol):
@@ -99,6 +119,7 @@ class SerialHmiBus:
                  plausible: tuple[int, int] = (550, 2450), margin: float = 0.05) -> None:
         self.transport = transport
         self.resyncs = 0
+        self.last_resyncs = 0
         self.ids = tuple(ids)
         self.read_mode = read_mode
         self.speed = speed
@@ -122,39 +143,63 @@ class SerialHmiBus:
         per = 2 if self.read_mode is hmi.ReadMode.SEPARATE else 1
         return self._wire(per * len(self.ids))
 
-    def _exchange(self, frames: list[bytes]) -> list[bytes | None]:
-        """Send frames back to back and return each frame's read-back (None: missing)."""
+    def _exchange(self, frames: list[bytes]) -> list[bytes | str | None]:
+        """Send frames back to back; each frame's 7 read-back bytes, an error text when they
+        cannot be trusted (a framing slip), or None when nothing came back for it."""
         tx = b''.join(frames)
         self.transport.discard_input()
         self.transport.write(tx)
         timeout = self._wire(len(frames)) + self.margin
         rx = self.transport.read(len(tx), timeout)
-        start = rx.find(frames[0][:hmi.REQUEST_LEN])
-        if start > 0:
-            # Late bytes of an earlier, timed-out cycle came first: realign on our echo.
-            self.resyncs += 1
-            rx = rx[start:] + self.transport.read(start, timeout)
-        out: list[bytes | None] = []
+        if len(rx) == len(tx):
+            # A byte inserted anywhere leaves one more behind: wait two byte times for it.
+            rx += self.transport.read(8, wire_time(2, self.transport.baudrate,
+                                                   hmi.BITS_PER_BYTE))
+        self.last_resyncs = 0
+        starts: list[int | None] = []
         cursor = 0
         for frame in frames:
             request = frame[:hmi.REQUEST_LEN]
+            found: int | None = cursor
             if rx[cursor:cursor + hmi.REQUEST_LEN] != request:
-                # A byte lost or added on the line: find this frame's echo nearby, so one
-                # bad byte costs one frame, not the rest of the cycle.
-                low = max(0, cursor - 3)
-                found = rx.find(request, low, cursor + hmi.FRAME_LEN + 3)
-                if found >= 0:
+                # A byte lost or added before this frame: look for its echo nearby (late
+                # bytes of an earlier cycle may come first), so one bad byte costs one frame.
+                hit = rx.find(request, max(0, cursor - 3),
+                              cursor + hmi.FRAME_LEN * (3 if not starts else 1) + 3)
+                found = hit if hit >= 0 else None
+                if found is not None:
                     self.resyncs += 1
-                    cursor = found
-            chunk = rx[cursor:cursor + hmi.FRAME_LEN]
-            out.append(chunk if len(chunk) == hmi.FRAME_LEN else None)
-            cursor += hmi.FRAME_LEN
+                    self.last_resyncs += 1
+            starts.append(found)
+            if found is not None:
+                cursor = found + hmi.FRAME_LEN
+            else:
+                cursor += hmi.FRAME_LEN
+        out: list[bytes | str | None] = []
+        for k, begin in enumerate(starts):
+            if begin is None:
+                # Nothing where the frame would be: silence; something else: garbled.
+                out.append(None if len(rx) <= _expected_start(starts, k) else
+                           'HMI echo not found: the read-back is garbled')
+                continue
+            end = begin + hmi.FRAME_LEN
+            if k + 1 < len(frames):
+                boundary = rx[end:end + 2] == frames[k + 1][:2]
+            else:
+                boundary = len(rx) == end
+            if len(rx) < end:
+                out.append('HMI frame cut short: a byte was lost')
+            elif not boundary:
+                out.append('HMI framing slip: the next frame does not start 7 bytes after '
+                           'this one (a reply byte lost or inserted)')
+            else:
+                out.append(rx[begin:end])
         return out
 
-    def _reply(self, sent: bytes, got: bytes | None) -> int | str | None:
+    def _reply(self, sent: bytes, got: bytes | str | None) -> int | str | None:
         """Reply word, an error text, or None for no answer."""
-        if got is None:
-            return None
+        if got is None or isinstance(got, str):
+            return got
         try:
             word = hmi.reply_of(sent, got)
         except HmiProtocolError as exc:
@@ -195,7 +240,8 @@ class SerialHmiBus:
                 frames.append(hmi.set_speed_read_position(i, self.speed))
             reads.append((len(frames) - 1, i))
         got = self._exchange(frames)
-        result = CycleResult(written=written, wire_time=self._wire(len(frames)))
+        result = CycleResult(written=written, resyncs=self.last_resyncs,
+                             wire_time=self._wire(len(frames)))
         for k, i in reads:
             reply = self._reply(frames[k], got[k])
             if reply is None:
@@ -317,13 +363,21 @@ class SerialDynamixelBus:
         if self.fast_read:
             self._collect_fast(result)
         else:
+            errors_before = self.reader.errors
             got = self._collect(set(self.ids), self._status_bytes(), len(tx))
+            result.resyncs = self.reader.errors - errors_before
             for i in self.ids:
                 pkt = got.get(i)
                 if pkt is None:
-                    result.timeouts.append(i)
-                elif pkt.error & 0x7F or len(pkt.data) != 4:
+                    if i in self.reader.bad_ids:
+                        result.errors[i] = ('status packet failed its check: '
+                                            f'{self.reader.bad_ids[i]}')
+                    else:
+                        result.timeouts.append(i)
+                elif pkt.error & 0x7F:
                     result.errors[i] = f'status error: {pkt.error_text()}'
+                elif len(pkt.data) != 4:
+                    result.errors[i] = f'status of {len(pkt.data)} data bytes, expected 4'
                 else:
                     result.positions[i] = struct.unpack('<i', pkt.data)[0]
         result.duration = time.monotonic() - t0

@@ -353,7 +353,9 @@ class PacketReader:
     """Incremental stream parser: feed bytes, get complete, CRC-checked packets.
 
     Garbage, truncated and corrupted packets are skipped by resynchronising on the next
-    header; each skip increments :attr:`errors`. ``feed`` never raises.
+    header; each skip increments :attr:`errors`, and :attr:`bad_ids` maps the id byte of
+    every packet that failed its check (since :meth:`clear`) to the reason. ``feed`` never
+    raises.
     """
 
     def __init__(self, max_len: int = 1024) -> None:
@@ -361,10 +363,12 @@ class PacketReader:
         self.max_len = max_len
         self.errors = 0
         self.last_error = ''
+        self.bad_ids: dict[int, str] = {}
 
     def clear(self) -> None:
-        """Drop buffered bytes (e.g. after a timeout)."""
+        """Drop buffered bytes (e.g. after a timeout) and the ids of failed packets."""
         self._buf.clear()
+        self.bad_ids = {}
 
     @property
     def pending(self) -> int:
@@ -405,6 +409,9 @@ class PacketReader:
             try:
                 out.append(decode_packet(bytes(buf[:total])))
             except DynamixelProtocolError as exc:
+                # The id byte of a packet that failed its CRC says whose reply was corrupt
+                # (if the id byte itself was hit, it names nobody we asked).
+                self.bad_ids[buf[4]] = str(exc)
                 self._skip(1, str(exc))
                 del buf[:1]
                 continue

@@ -4,6 +4,14 @@ configure = port open and every servo answers a ping; activate = commands flow;
 deactivate = hold (bus idle, servos keep their last goal); cleanup = port closed. With
 ``autostart`` (default) ``main`` runs configure and activate at start, since machines
 without ros2cli have no other way to drive the transitions.
+
+``joint_states`` carries only readings that passed the bus's frame checks
+(:mod:`myrmex_hw.bus`) and the plausibility filter (:class:`myrmex_hw.bridge.ReadingFilter`);
+a joint whose reading failed is left out of that cycle's message. ``/diagnostics`` is
+checked every 0.1 s wall and after every faulty bus cycle, and published on change: over the
+last second of cycles, ERROR when the port is lost, the bus thread died, or a servo had half
+or more of its readings missing or rejected; WARN when any reading was, or the command
+watchdog fired; OK otherwise, so it clears one second after the fault ends.
 """
 
 from __future__ import annotations
@@ -14,7 +22,7 @@ import threading
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -26,6 +34,8 @@ from myrmex_hw.bus import MockServoBus, SerialDynamixelBus, SerialHmiBus, ServoB
 from myrmex_hw.calibration import ServoCalibration, load_calibration
 from myrmex_hw.errors import HwError, TransportError
 from myrmex_hw.transport import SerialTransport
+from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
+from myrmex_ros_util.health import ERROR, OK, WARN, WindowedRate, level_from_ratio
 from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
 from myrmex_ros_util.spinning import run_node
 
@@ -53,8 +63,9 @@ PARAMS = ParamTable([
     ParamSpec('hmi_speed', 100, 'HMI speed byte of read frames (100 = full speed)',
               range=(0, 255), read_only=True),
     ParamSpec('dynamixel_fast_read', False, 'Dynamixel: use Fast Sync Read', read_only=True),
-    ParamSpec('echo', 'auto', 'host reads back its own bytes (single wire): auto = HMI yes, '
-              'Dynamixel no', choices=('auto', 'on', 'off'), read_only=True),
+    ParamSpec('echo', 'auto', 'host reads back its own bytes: auto = HMI yes, Dynamixel no; '
+              'single_wire = yes; none = no (words YAML cannot read as booleans)',
+              choices=('auto', 'single_wire', 'none'), read_only=True),
     ParamSpec('cycle_rate', 0.0, 'bus cycle rate in Hz; 0 = back to back (mock: 100 Hz)',
               range=(0.0, 2000.0), read_only=True),
     ParamSpec('command_timeout', 0.5, 'seconds without joint_commands before the watchdog '
@@ -65,11 +76,15 @@ PARAMS = ParamTable([
               'instead of clamped', range=(0.0, 3.2)),
     ParamSpec('reconnect_period', 0.5, 'seconds between attempts to reopen a lost port',
               range=(0.05, 30.0), read_only=True),
-    ParamSpec('max_joint_speed', 0.0, 'rad/s; faster apparent motion is a corrupt reading '
-              '(0 = twice the servo speed of the robot description)', range=(0.0, 1000.0),
+    ParamSpec('max_joint_speed', 0.0, 'rad/s; a reading the servo cannot have reached at this '
+              'speed from its last accepted one is rejected (0 = 1.1 x the servo speed of the '
+              'robot description)', range=(0.0, 1000.0), read_only=True),
+    ParamSpec('reading_tolerance', 0.05, 'rad of slack in judging a reading against the '
+              "servo's speed and goals (backlash, load, read timing)", range=(0.0, 1.0),
               read_only=True),
-    ParamSpec('diagnostics_period', 1.0, 'seconds between /diagnostics messages',
-              range=(0.1, 60.0), read_only=True),
+    ParamSpec('diagnostics_period', 1.0, 'seconds between repeats of an unchanged '
+              '/diagnostics status (a change is published at once)', range=(0.1, 60.0),
+              read_only=True),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
     ParamSpec('release_on_shutdown', False, 'torque off when the node shuts down',
               read_only=True),
@@ -81,7 +96,7 @@ class ServoBridgeNode(LifecycleNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('servo_bridge', **kwargs)
-        self.params = PARAMS.declare(self)
+        self.params = PARAMS.declare(self, on_change=self._on_params)
         self._lock = threading.Lock()
         self.bus: ServoBus | None = None
         self.calibration: ServoCalibration | None = None
@@ -97,7 +112,19 @@ class ServoBridgeNode(LifecycleNode):
         self._durations: list[float] = []
         self._wire: list[float] = []
         self._lost = False
-        self._max_speed = 20.0
+        self._max_speed = 8.2
+        self._diag: DiagnosticsReporter | None = None
+        self._windows: dict[int, WindowedRate] = {}
+        self._resyncs = WindowedRate(1.0)
+        self._last_fault = ''
+
+    def _on_params(self, values: Any) -> None:
+        # command_timeout and reject_margin act in the gate; watchdog_action is read when the
+        # watchdog fires. Every other parameter is read_only.
+        with self._lock:
+            if self.gate is not None:
+                self.gate.command_timeout = float(values['command_timeout'])
+                self.gate.reject_margin = float(values['reject_margin'])
 
     # -- lifecycle ------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -111,7 +138,7 @@ class ServoBridgeNode(LifecycleNode):
             zero = dict(zip(model.joint_names, model.servo_zero.reshape(-1).tolist(),
                             strict=True))
             self.calibration = load_calibration(p['calibration_file'] or None, protocol, zero)
-            self._max_speed = p['max_joint_speed'] or 2.0 * model.max_joint_speed
+            self._max_speed = p['max_joint_speed'] or 1.1 * model.max_joint_speed
             self.gate = CommandGate(self.calibration, lower, upper, p['reject_margin'],
                                     p['command_timeout'])
             self.bus = self._make_bus(protocol, self.calibration)
@@ -135,8 +162,11 @@ class ServoBridgeNode(LifecycleNode):
         self._sub = self.create_subscription(JointState, 'joint_commands', self._on_command,
                                              reliable)
         self._guard = self.create_guard_condition(self._drain)
-        self._timers = [self.create_timer(0.02, self._watchdog),
-                        self.create_timer(p['diagnostics_period'], self._diagnostics)]
+        self._windows = {i: WindowedRate(1.0) for i in self.calibration.ids}
+        self._diag = DiagnosticsReporter(self, 'servo_bridge: servo bus', str(p['port']),
+                                         self._status, p['diagnostics_period'],
+                                         publisher=self._diag_pub)
+        self._timers = [self.create_timer(0.02, self._watchdog), self._diag.timer]
         self.get_logger().info(f'configured: {protocol} bus on {p["port"]}, '
                                f'{len(alive)} servos answer')
         return TransitionCallbackReturn.SUCCESS
@@ -146,10 +176,10 @@ class ServoBridgeNode(LifecycleNode):
         if protocol == 'mock':
             return MockServoBus(cal.ids, {j.servo_id: j.center for j in cal}, max_step=20)
         baud = p['baudrate'] or DEFAULT_BAUD[protocol]
-        echo = (protocol == 'hmi') if p['echo'] == 'auto' else p['echo'] == 'on'
+        echo = (protocol == 'hmi') if p['echo'] == 'auto' else p['echo'] == 'single_wire'
         if protocol == 'hmi':
             if not echo:
-                msg = 'echo must be on (or auto) for HMI: the bus is a single wire'
+                msg = 'echo must be single_wire (or auto) for HMI: the bus is a single wire'
                 raise ValueError(msg)
             low = min(j.tick_min for j in cal) - 50
             high = max(j.tick_max for j in cal) + 50
@@ -175,7 +205,8 @@ class ServoBridgeNode(LifecycleNode):
                                 period=1.0 / rate if rate else 0.0,
                                 reconnect_period=self.params['reconnect_period'],
                                 notify=self._guard.trigger,
-                                max_speed=self._max_speed)
+                                max_speed=self._max_speed,
+                                tolerance=self.params['reading_tolerance'])
         self.worker.start()
         self._active = True
         self._watchdog_fired = False
@@ -235,6 +266,7 @@ class ServoBridgeNode(LifecycleNode):
             if pub is not None:
                 self.destroy_publisher(pub)
         self._pub = self._diag_pub = None
+        self._diag = None
 
     # -- data path --------------------------------------------------------------------------
     def _targets(self) -> dict[int, int] | None:
@@ -303,18 +335,43 @@ class ServoBridgeNode(LifecycleNode):
             self.get_logger().fatal(f'servo bus thread died, no more commands reach the bus: '
                                     f'{event.detail}')
 
+    def _count(self, sample: JointSample) -> bool:
+        # Window every servo's reading (good or missing/rejected); True if any was bad.
+        result, wall = sample.result, time.monotonic()
+        bad_ids = set(result.timeouts) | set(result.errors) | set(sample.implausible)
+        for i, window in self._windows.items():
+            if i in bad_ids:
+                window.add(wall, bad=1)
+            elif i in result.positions:
+                window.add(wall, good=1)
+        self._resyncs.add(wall, good=1, bad=result.resyncs)
+        if sample.implausible:
+            self._last_fault = f'implausible reading: {next(iter(sample.implausible.values()))}'
+        elif result.errors:
+            self._last_fault = f'corrupt reply: {next(iter(result.errors.values()))}'
+        elif result.timeouts:
+            self._last_fault = 'no answer'
+        return bool(bad_ids or result.resyncs)
+
     def _publish(self, sample: JointSample) -> None:
         result = sample.result
         self._durations.append(result.duration)
         self._wire.append(result.wire_time)
+        assert self.calibration is not None
         if result.timeouts:
-            assert self.calibration is not None
             names = [self.calibration.by_id[i].name for i in result.timeouts]
             self.get_logger().warning(f'no answer from {", ".join(names)}',
                                       throttle_duration_sec=2.0)
         if result.errors:
             self.get_logger().warning(f'corrupt replies: {result.errors}',
                                       throttle_duration_sec=2.0)
+        if sample.implausible:
+            self.get_logger().warning(
+                'implausible readings left out of joint_states: ' + '; '.join(
+                    f'{self.calibration.by_id[i].name}: {why}'
+                    for i, why in sample.implausible.items()), throttle_duration_sec=2.0)
+        if self._count(sample) and self._diag is not None:
+            self._diag.check()  # a fault is on /diagnostics within the cycle that saw it
         if not sample.names or self._pub is None:
             return
         msg = JointState()
@@ -327,58 +384,69 @@ class ServoBridgeNode(LifecycleNode):
             msg.velocity = list(sample.velocities)
         self._pub.publish(msg)
 
-    def _diagnostics(self) -> None:
-        if self._diag_pub is None or self.calibration is None:
-            return
-        status = DiagnosticStatus(name='servo_bridge: servo bus',
-                                  hardware_id=str(self.params['port']))
+    def _status(self, now_ns: int) -> Status:
+        assert self.calibration is not None
+        wall = time.monotonic()
         worker = self.worker
         durations, self._durations = self._durations, []
         wire, self._wire = self._wire, []
-        values = {'protocol': self.params['protocol'], 'active': str(self._active)}
-        total_timeouts = 0
+        values: dict[str, object] = {'protocol': self.params['protocol'],
+                                     'active': str(self._active)}
         if durations:
-            mean = sum(durations) / len(durations)
-            values['cycle_time_mean_ms'] = f'{mean * 1e3:.2f}'
+            values['cycle_time_mean_ms'] = f'{sum(durations) / len(durations) * 1e3:.2f}'
             values['cycle_time_max_ms'] = f'{max(durations) * 1e3:.2f}'
-            values['cycle_rate_hz'] = f'{len(durations) / self.params["diagnostics_period"]:.1f}'
             values['wire_time_ms'] = f'{sum(wire) / len(wire) * 1e3:.2f}'
             values['bus_utilisation'] = f'{sum(wire) / max(sum(durations), 1e-9):.3f}'
+        worst_ratio, worst_name, missing = 0.0, '', 0
+        for joint in self.calibration:
+            window = self._windows.get(joint.servo_id)
+            if window is None:
+                continue
+            good, bad = window.counts(wall)
+            ratio = window.bad_ratio(wall)
+            if bad:
+                key = f'bad_readings_1s {joint.name} (id {joint.servo_id})'
+                values[key] = f'{bad}/{good + bad}'
+            if good + bad and not good:
+                missing += 1
+            if ratio > worst_ratio:
+                worst_ratio, worst_name = ratio, joint.name
+        cycles, resyncs = self._resyncs.counts(wall)
+        values['cycles_1s'] = cycles
+        values['resyncs_1s'] = resyncs
+        values['joints_missing_1s'] = missing
         if worker is not None:
-            values['cycles'] = str(worker.cycles)
-            values['reconnects'] = str(worker.reconnects)
-            values['cycle_failures'] = str(worker.failures)
-            values['implausible_readings'] = str(worker.implausible)
-            values['samples_dropped'] = str(worker.dropped)
+            values['cycles'] = worker.cycles
+            values['reconnects'] = worker.reconnects
+            values['cycle_failures'] = worker.failures
+            values['implausible_readings'] = worker.implausible
+            values['reacquired'] = worker.filter.reacquired
+            values['samples_dropped'] = worker.dropped
             values['bus_thread'] = 'running' if worker.alive else (
                 f'dead: {worker.crash}' if worker.crash else 'stopped')
-            for joint in self.calibration:
-                n = worker.timeouts.get(joint.servo_id, 0)
-                total_timeouts += n
-                if n:
-                    values[f'timeouts {joint.name} (id {joint.servo_id})'] = str(n)
-                e = worker.errors.get(joint.servo_id, 0)
-                if e:
-                    values[f'errors {joint.name} (id {joint.servo_id})'] = str(e)
-            values['timeouts_total'] = str(total_timeouts)
-            values['errors_total'] = str(sum(worker.errors.values()))
+            values['timeouts_total'] = sum(worker.timeouts.values())
+            values['errors_total'] = sum(worker.errors.values())
         if self.gate is not None:
-            values['commands_accepted'] = str(self.gate.accepted)
-            values['commands_rejected'] = str(self.gate.rejected)
-            values['joints_clamped'] = str(self.gate.clamped)
+            values['commands_accepted'] = self.gate.accepted
+            values['commands_rejected'] = self.gate.rejected
+            values['joints_clamped'] = self.gate.clamped
         values['watchdog'] = 'fired' if self._watchdog_fired else 'ok'
         if worker is not None and worker.crash:
-            status.level, status.message = DiagnosticStatus.ERROR, 'bus thread died'
-        elif self._lost:
-            status.level, status.message = DiagnosticStatus.ERROR, 'port lost, reconnecting'
-        elif total_timeouts or self._watchdog_fired:
-            status.level, status.message = DiagnosticStatus.WARN, 'timeouts or stale commands'
-        else:
-            status.level, status.message = DiagnosticStatus.OK, 'ok'
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+            return ERROR, 'bus thread died', values
+        if self._lost:
+            return ERROR, 'port lost, reconnecting', values
+        level = level_from_ratio(worst_ratio, 0.0, 0.5)
+        if resyncs:
+            level = max(level, WARN)
+        if level != OK:
+            message = (f'{worst_name}: {worst_ratio:.0%} of readings missing or rejected in 1 s'
+                       f'{f", {missing} joints without a reading" if missing else ""}'
+                       f'{f", {resyncs} frame resyncs" if resyncs else ""}; '
+                       f'last: {self._last_fault}')
+            return (WARN if level == WARN else ERROR), message, values
+        if self._watchdog_fired:
+            return WARN, 'no joint_commands: watchdog fired', values
+        return OK, 'ok', values
 
 
 def _autostart(node: ServoBridgeNode) -> int:
