@@ -13,7 +13,8 @@ from typing import Any
 
 __all__ = ['FAULT_KINDS', 'Fault', 'parse_fault', 'serve_until_signalled']
 
-FAULT_KINDS = ('drop', 'corrupt', 'delay', 'silent', 'vanish')
+FAULT_KINDS = ('drop', 'corrupt', 'delay', 'silent', 'vanish', 'lose', 'insert', 'saturate',
+               'fail_flag')
 
 
 @dataclass
@@ -23,9 +24,14 @@ class Fault:
     Attributes:
         kind: ``drop`` (a reply is not sent), ``corrupt`` (one bit flipped on the wire),
             ``delay`` (replies ``delay`` s late), ``silent`` (servo stops answering),
-            ``vanish`` (the port disappears for ``duration`` s, then comes back).
+            ``vanish`` (the port disappears for ``duration`` s, then comes back),
+            ``lose`` (one byte of a reply never reaches the host), ``insert`` (one byte
+            too many in a reply); IMU board only: ``saturate`` (the gyro reads 32767
+            counts), ``fail_flag`` (the accelerometer and gyro read-failed flags set, their
+            values garbage).
         servo: servo id it applies to, or None for every servo.
-        rate: probability per frame (drop, corrupt, delay).
+        rate: probability per frame (drop, corrupt, delay, lose, insert, saturate,
+            fail_flag).
         delay: seconds (delay).
         duration: seconds (vanish); ``after`` s from injection.
         where: ``reply`` or ``request`` (corrupt): the byte flipped is in the servo's

@@ -4,7 +4,9 @@ A static board tilted by ``roll``/``pitch`` with the sensor noise of the referen
 (ADXL345 290/430 ug/sqrt(Hz), ITG-3200 0.03 deg/s/sqrt(Hz) plus a turn-on bias,
 HMC5883L 2 mG), quantised to counts. The magnetometer is new every second frame (50 Hz).
 Frames leave the emulated line at 115200 8N1 timing. Faults: ``corrupt`` (bit flip),
-``drop`` (frame not sent), ``vanish`` (pty gone for a while).
+``drop`` (frame not sent; at rate 1 the board is silent), ``vanish`` (pty gone for a while),
+``saturate`` (the gyro's x axis reads 32767 counts), ``fail_flag`` (accelerometer and gyro
+read-failed flags set, their values garbage).
 
 Run by hand::
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from dataclasses import replace
 import math
 import os
 import random
@@ -117,8 +120,15 @@ class ImuEmulator(PtyDevice):
                 self.pty.open()
                 t0, k = time.monotonic(), 0
                 continue
-            frame = proto.encode_frame(self.sample(k % 256, int((due - t0) * 1000) % 65536))
+            sample = self.sample(k % 256, int((due - t0) * 1000) % 65536)
             k += 1
+            if any(f.kind == 'saturate' and f.hits(self.rng, None) for f in self.faults):
+                sample = replace(sample, gyro=(32767, sample.gyro[1], sample.gyro[2]))
+            if any(f.kind == 'fail_flag' and f.hits(self.rng, None) for f in self.faults):
+                sample = replace(sample, accel=(-1, -1, -1), gyro=(-1, -1, -1),
+                                 flags=sample.flags | proto.FLAG_ACCEL_FAIL
+                                 | proto.FLAG_GYRO_FAIL)
+            frame = proto.encode_frame(sample)
             if any(f.kind == 'drop' and f.hits(self.rng, None) for f in self.faults):
                 continue
             if any(f.kind == 'corrupt' and f.hits(self.rng, None) for f in self.faults):

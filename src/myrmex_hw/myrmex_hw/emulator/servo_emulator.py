@@ -6,7 +6,8 @@ the host writes occupies the emulated line for ``bits / baud`` seconds (11 bits 
 have left the wire, so a full bus cycle takes its real time. HMI runs on a single wire: the
 host reads back its own bytes, and the servo's two reply bytes land in the frame's last two
 slots. Servos move toward their goal at a speed limit. Faults (drop, corrupt, delay,
-silent, vanish) are injected with :meth:`ServoEmulator.inject` or ``--fault``.
+silent, vanish, lose, insert: see :mod:`myrmex_hw.emulator.faults`) are injected with
+:meth:`ServoEmulator.inject` or ``--fault``.
 
 Run by hand::
 
@@ -263,7 +264,12 @@ class ServoEmulator(PtyDevice):
             return
         reply = self._frame_fate.get('reply')
         if isinstance(reply, bytes):
-            self._emit(t + self._hmi_delay(), reply[n - 6:n - 5])
+            byte = reply[n - 6:n - 5]
+            if n == 6 and self._frame_fate.get('lose'):
+                byte = b''
+            elif n == 6 and self._frame_fate.get('insert'):
+                byte += bytes((self.rng.randrange(256),))
+            self._emit(t + self._hmi_delay(), byte)
         else:
             self._echo(b, t)
         if n == hmi.FRAME_LEN:
@@ -321,6 +327,8 @@ class ServoEmulator(PtyDevice):
         out = bytes((word >> 8 & 0xFF, word & 0xFF))
         if self._active('corrupt', target, 'reply'):
             out = self._flip(out)
+        self._frame_fate['lose'] = self._active('lose', target) is not None
+        self._frame_fate['insert'] = self._active('insert', target) is not None
         return out
 
     # -- Dynamixel ----------------------------------------------------------------------------
@@ -361,12 +369,21 @@ class ServoEmulator(PtyDevice):
             self.frames += 1
             self._dxl_packet(pkt, t_done)
 
+    def _lose_or_insert(self, servo: int | None, packet: bytes) -> bytes:
+        k = self.rng.randrange(len(packet))
+        if self._active('lose', servo):
+            return packet[:k] + packet[k + 1:]
+        if self._active('insert', servo):
+            return packet[:k] + bytes((self.rng.randrange(256),)) + packet[k:]
+        return packet
+
     def _dxl_reply(self, servo_id: int, t_done: float, packet: bytes) -> None:
         if self._active('silent', servo_id) or self._active('drop', servo_id):
             return
         fault = self._active('delay', servo_id)
         if self._active('corrupt', servo_id, 'reply'):
             packet = self._flip(packet)
+        packet = self._lose_or_insert(servo_id, packet)
         begin = max(self._wire_free, t_done + self.return_delay + (fault.delay if fault else 0))
         self._wire_free = begin + len(packet) * self.byte_time
         self._emit(self._wire_free, packet)
@@ -436,6 +453,7 @@ class ServoEmulator(PtyDevice):
                 packet = dxl.fast_sync_status(blocks)
                 if self._active('corrupt', None, 'reply'):
                     packet = self._flip(packet)
+                packet = self._lose_or_insert(None, packet)
                 late = self._active('delay', None)
                 begin = max(self._wire_free, t + self.return_delay + (late.delay if late else 0))
                 self._wire_free = begin + len(packet) * self.byte_time
