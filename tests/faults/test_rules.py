@@ -17,8 +17,15 @@ from myrmex_control.input_gate import (
 )
 from myrmex_hw.bridge import PENDING, ReadingFilter
 from myrmex_kinematics import load_model
-from myrmex_ros_util.health import ERROR, OK, WARN, ClockWatch, Report, WindowedRate, \
-    level_from_ratio
+from myrmex_ros_util.health import (
+    ERROR,
+    OK,
+    WARN,
+    ClockWatch,
+    Report,
+    WindowedRate,
+    level_from_ratio,
+)
 from myrmex_ros_util.stamps import StampGate, fresh
 
 
