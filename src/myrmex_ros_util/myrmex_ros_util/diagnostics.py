@@ -83,8 +83,9 @@ class DiagnosticsReporter:
         if not self.report.due(level, message, time.monotonic()):
             return
         self.last_level = level
-        status = DiagnosticStatus(level=level, name=self.name, hardware_id=self.hardware_id,
-                                  message=message)
+        # The message field is a byte: an int would be serialised as garbage, not as the level.
+        status = DiagnosticStatus(level=bytes((level,)), name=self.name,
+                                  hardware_id=self.hardware_id, message=message)
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         stamp = self.node.get_clock().now().to_msg()
         self.publisher.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))

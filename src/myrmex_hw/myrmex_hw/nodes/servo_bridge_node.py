@@ -10,8 +10,9 @@ without ros2cli have no other way to drive the transitions.
 a joint whose reading failed is left out of that cycle's message. ``/diagnostics`` is
 checked every 0.1 s wall and after every faulty bus cycle, and published on change: over the
 last second of cycles, ERROR when the port is lost, the bus thread died, or a servo had half
-or more of its readings missing or rejected; WARN when any reading was, or the command
-watchdog fired; OK otherwise, so it clears one second after the fault ends.
+or more of its readings missing or rejected (:data:`ERROR_RATIO`); WARN from 5 %
+(:data:`WARN_RATIO`), or when the command watchdog fired; OK otherwise, so it clears one
+second after the fault ends.
 """
 
 from __future__ import annotations
@@ -40,6 +41,10 @@ from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
 from myrmex_ros_util.spinning import run_node
 
 __all__ = ['PARAMS', 'ServoBridgeNode', 'main']
+
+#: Levels from the fraction of a servo's readings missing or rejected in the last second.
+WARN_RATIO = 0.05  # HMI: any bad reading (1 of ~14 cycles); Dynamixel at 100 Hz: 5 of 100
+ERROR_RATIO = 0.5  # the joint is missing from joint_states half the time or more
 
 DEFAULT_BAUD = {'hmi': 19200, 'dynamixel': 1_000_000, 'mock': 0}
 
@@ -435,9 +440,7 @@ class ServoBridgeNode(LifecycleNode):
             return ERROR, 'bus thread died', values
         if self._lost:
             return ERROR, 'port lost, reconnecting', values
-        level = level_from_ratio(worst_ratio, 0.0, 0.5)
-        if resyncs:
-            level = max(level, WARN)
+        level = level_from_ratio(worst_ratio, WARN_RATIO, ERROR_RATIO)
         if level != OK:
             message = (f'{worst_name}: {worst_ratio:.0%} of readings missing or rejected in 1 s'
                        f'{f", {missing} joints without a reading" if missing else ""}'
