@@ -47,6 +47,11 @@ class DiagLog:
                 return level
         return None
 
+    def since(self, name: str, start: float) -> list[tuple[float, int, str]]:
+        """(seconds after ``start``, level, message) of ``name`` from ``start`` on."""
+        return [(round(t - start, 2), lv, m[:80]) for t, n, lv, m in self.entries
+                if n == name and t >= start]
+
     def phase(self, name: str, label: str, start: float, end: float, until: float,
               at_least: int = 1) -> dict[str, float | int | str]:
         """Measure one phase of ``name``; the row is added to ``MATRIX``."""
