@@ -20,7 +20,7 @@ from myrmex_ros_util.health import ERROR, ClockWatch, Report
 __all__ = ['CHECK_PERIOD', 'CLOCK_TIMEOUT', 'DiagnosticsReporter', 'Status']
 
 CHECK_PERIOD = 0.1  # s (wall) between status checks: a change is published within this
-CLOCK_TIMEOUT = 1.0  # s (wall) of a node clock standing still before it is reported
+CLOCK_TIMEOUT = 0.8  # s (wall) of a node clock standing still before it is reported
 
 #: (level, message, values) of a status; level is a DiagnosticStatus level (0..3).
 Status = tuple[int, str, Mapping[str, object]]
