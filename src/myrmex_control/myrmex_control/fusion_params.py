@@ -46,7 +46,7 @@ TABLE = ParamTable([
     ParamSpec('max_rate', math.radians(2000.0), 'largest angular rate accepted on any axis '
               '(rad/s): the gyro range (ITG-3200: 2000 deg/s); a larger sample is refused',
               (0.1, 100.0)),
-    ParamSpec('future_tolerance', 0.05, 'imu/data_raw stamped further than this ahead of the '
+    ParamSpec('future_tolerance', 0.2, 'imu/data_raw stamped further than this ahead of the '
               'node clock is refused (s)', (0.0, 10.0)),
     ParamSpec('max_age', 1.0, 'imu/data_raw stamped older than this (node clock) is refused '
               '(s); 0: no bound', (0.0, 3600.0)),

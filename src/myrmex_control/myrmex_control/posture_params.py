@@ -66,7 +66,7 @@ TABLE = ParamTable([
               'while its newest gait/swing_targets or gait/body_twist is this old or older '
               '(the planner period), once the planner has been heard (s); 0: do not wait for '
               'the planner', (0.0, 1.0)),
-    ParamSpec('future_tolerance', 0.05, 'an input stamped further than this ahead of the node '
+    ParamSpec('future_tolerance', 0.2, 'an input stamped further than this ahead of the node '
               'clock is refused, and a stored one the clock has fallen behind is not used (s)',
               (0.0, 10.0)),
     ParamSpec('max_input_age', 1.0, 'an input stamped older than this (node clock) is refused '

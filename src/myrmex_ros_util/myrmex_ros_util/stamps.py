@@ -17,7 +17,8 @@ import math
 
 __all__ = ['DEFAULT_FUTURE_TOLERANCE', 'DEFAULT_MAX_AGE', 'StampGate', 'fresh']
 
-DEFAULT_FUTURE_TOLERANCE = 0.05  # s: clock offsets between processes on one machine are < 1 ms
+#: s: twice a lockstep burst (the samples of one 75 ms control period) ahead of /clock.
+DEFAULT_FUTURE_TOLERANCE = 0.2
 DEFAULT_MAX_AGE = 1.0  # s: older samples are history, not state
 
 
