@@ -64,7 +64,7 @@ def test_imu_fault_matrix(rclpy_context, launch_nodes, tmp_path):
             if fault.kind != 'vanish':
                 emu.clear_faults()
             end = time.monotonic()
-            rclpy_context.spin_for(3.0)
+            rclpy_context.spin_for(2.5)
             until = time.monotonic()
             for name, expected in ((DRIVER, expect_driver), (FUSION, expect_fusion)):
                 if expected is None:
@@ -89,7 +89,7 @@ def test_imu_fault_matrix(rclpy_context, launch_nodes, tmp_path):
             rclpy_context.spin_for(0.05)
             end = time.monotonic()
             n = len(fused)
-            rclpy_context.spin_for(3.0)
+            rclpy_context.spin_for(2.5)
             row = diags.phase(FUSION, label, start, end, time.monotonic())
             assert row['detect_s'] <= 1.0 and row['worst'] >= 1, (label, row)
             assert row['recover_s'] <= 2.0, (label, row)

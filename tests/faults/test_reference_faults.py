@@ -91,7 +91,7 @@ def test_reference_fault_matrix(rclpy_context, launch_nodes):
         if after is not None:
             after()
         end = time.monotonic()
-        rclpy_context.spin_for(3.0)
+        rclpy_context.spin_for(2.5)
         row = diags.phase(NAME, label, start, end, time.monotonic())
         seen = diags.since(NAME, start)
         assert row['detect_s'] <= 1.0 and row['worst'] >= 1, (label, row, seen)

@@ -87,7 +87,7 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
             if faults[0].kind != 'vanish':
                 emu.clear_faults()
             end = time.monotonic()
-            run(3.0)
+            run(2.5)
             rows[label] = diags.phase(NAME, f'{protocol}: {label}', start, end,
                                       time.monotonic())
             row = rows[label]
