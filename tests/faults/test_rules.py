@@ -171,3 +171,17 @@ def test_reading_filter_reacquires_a_servo_moved_by_hand():
     results = [f.judge(2, 0.1 + 0.1 * k, 0.8) for k in range(1, 4)]
     assert results[0] and results[1] and results[2] == ''
     assert f.reacquired == 1 and f.reference(2)[1] == 0.8
+
+
+def test_a_repeated_wrong_value_is_never_adopted_while_the_servo_is_commanded():
+    """A stuck bit: the same wrong value every cycle, the goal written every cycle."""
+    f = ReadingFilter(max_speed=7.48, tolerance=0.05, confirm=3)
+    f.goal(4, 0.2)
+    f.judge(4, 0.0, 0.2)
+    f.judge(4, 0.07, 0.2)
+    wrong = 0.2 + math.radians(25.6)
+    for k in range(2, 30):
+        f.goal(4, 0.2)
+        assert f.judge(4, 0.07 * k, wrong)
+    f.goal(4, 0.2)
+    assert f.judge(4, 2.1, 0.2) == '' and f.reacquired == 0

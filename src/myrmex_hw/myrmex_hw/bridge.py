@@ -163,6 +163,7 @@ class _Candidate:
     t: float
     q: float
     count: int
+    commanded: bool = False  # a goal was written while it waited
 
 
 class ReadingFilter:
@@ -172,9 +173,12 @@ class ReadingFilter:
     the last accepted reading (``dt`` since that reading) and inside the range spanned by
     that reading and every goal written since, widened by ``tolerance`` (a servo moves
     towards its goal, not away from it). Only accepted readings become the reference, so a
-    corrupt value never moves it. A servo moved by something else (by hand while released,
-    a push) is followed again once ``confirm`` consecutive rejected readings agree with each
-    other at the servo's speed; the first readings of a servo need the same confirmation.
+    corrupt value never moves it, however often it repeats. A servo the bridge does not
+    command (released, or before its first goal) and that something else moved (by hand) is
+    followed again once ``confirm`` consecutive rejected readings agree with each other at the
+    servo's speed; while goals are written, readings outside the range stay rejected (the
+    joint is missing from ``joint_states`` and diagnostics say so). A servo's first reading
+    needs a second that agrees with it.
 
     Args:
         max_speed: the servo's speed, rad/s.
@@ -194,6 +198,9 @@ class ReadingFilter:
     def goal(self, servo: int, q: float) -> None:
         """A goal (rad) written to ``servo``."""
         self._goal[servo] = q
+        cand = self._cand.get(servo)
+        if cand is not None:
+            cand.commanded = True
         ref = self._ref.get(servo)
         if ref is not None:
             ref.low, ref.high = min(ref.low, q), max(ref.high, q)
@@ -229,10 +236,12 @@ class ReadingFilter:
         cand = self._cand.get(servo)
         if cand is not None and abs(q - cand.q) <= (
                 self.max_speed * max(0.0, t - cand.t) + self.tolerance):
-            cand = _Candidate(t, q, cand.count + 1)
+            cand = _Candidate(t, q, cand.count + 1, cand.commanded)
         else:
             cand = _Candidate(t, q, 1)
         self._cand[servo] = cand
+        if ref is not None and cand.commanded:
+            return reason
         if cand.count >= (self.confirm if ref is not None else 2):
             if ref is not None:
                 self.reacquired += 1
