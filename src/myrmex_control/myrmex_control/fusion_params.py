@@ -48,8 +48,11 @@ TABLE = ParamTable([
               (0.1, 100.0)),
     ParamSpec('future_tolerance', 0.2, 'imu/data_raw stamped further than this ahead of the '
               'node clock is refused (s)', (0.0, 10.0)),
-    ParamSpec('max_age', 1.0, 'imu/data_raw stamped older than this (node clock) is refused '
-              '(s); 0: no bound', (0.0, 3600.0)),
+    ParamSpec('max_age', 0.0, 'imu/data_raw stamped older than this (node clock) is refused '
+              '(s); 0: no bound, the default: samples must follow the last accepted one anyway, '
+              'a recording replayed on the wall clock is integrated, and whether the estimate '
+              'is current is judged by its consumer (posture_controller imu_timeout)',
+              (0.0, 3600.0)),
     ParamSpec('mag_timeout', 0.1, 'imu/mag samples further than this from the imu/data_raw '
               'stamp are not used (s)', (0.0, 10.0)),
     ParamSpec('input_timeout', 0.5, 'no imu/data_raw for this long (node clock) is reported '
