@@ -58,11 +58,9 @@ from myrmex_control.posture import (
     INPUT_KEYS,
     JOINT_NAMES,
     BodyPoseRef,
-    ImuAttitude,
     PostureCore,
     PostureInputs,
     PostureState,
-    quat_to_roll_pitch,
 )
 from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
@@ -174,10 +172,11 @@ class PostureControllerNode(Node):
             return
         o = msg.orientation
         q, reason = unit_quaternion(o.x, o.y, o.z, o.w, float(self._params['quat_tolerance']))
-        if q is None:
-            self._refuse('imu', reason)
+        sample = None if q is None else posture_io.imu_attitude(msg)
+        if sample is None:
+            self._refuse('imu', reason or 'zero quaternion')
             return
-        sample = ImuAttitude(posture_io.stamp_s(msg.header), *quat_to_roll_pitch(*q))
+        # posture_io's conversion, as posture_rerun's: a re-run reproduces the tick exactly.
         self._latest['imu'] = sample
         self._stamps_ns['imu'] = posture_io.stamp_ns(msg.header)
         if self._params['tick_source'] == 'imu':
@@ -221,15 +220,17 @@ class PostureControllerNode(Node):
             return
         o, z = msg.pose.orientation, float(msg.pose.position.z)
         q, reason = unit_quaternion(o.x, o.y, o.z, o.w, float(self._params['quat_tolerance']))
-        if q is None or math.isinf(z):
+        sample = None if q is None or math.isinf(z) else posture_io.body_pose(msg)
+        if sample is None:
             self._refuse('body_pose', reason or f'height {z} is not finite')
             return
-        height, roll, pitch, note = clamp_reference(z, *quat_to_roll_pitch(*q), self._limits)
+        height, roll, pitch, note = clamp_reference(sample.height, sample.roll, sample.pitch,
+                                                    self._limits)
         if note:
             self.get_logger().warning(f'body_pose outside the reachable workspace: {note}',
                                       throttle_duration_sec=2.0)
+            sample = BodyPoseRef(sample.stamp, height, roll, pitch)
         self._pose_note = note
-        sample = BodyPoseRef(posture_io.stamp_s(msg.header), height, roll, pitch)
         self._latest['body_pose'] = sample
         self._stamps_ns['body_pose'] = posture_io.stamp_ns(msg.header)
 
