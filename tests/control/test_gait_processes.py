@@ -108,25 +108,34 @@ def test_with_tick_source_joint_states_the_planner_ticks_every_period_of_sample_
         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     pub = probe.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
 
-    def sample(t: float) -> JointState:
+    def sample(t_ns: int) -> JointState:
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1.0) * 1e9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
         return msg
 
     # Discovery matches the two ends of each topic at different moments, and best-effort
     # samples sent before the planner has matched are lost: feed samples until an output
     # has come back through both topics.
+    # Stamps near the node clock (the planner refuses samples outside the time rule), on a
+    # 10 ms grid in integer nanoseconds.
+    ms10 = 10_000_000
+
+    def now_ns() -> int:
+        return probe.get_clock().now().nanoseconds // ms10 * ms10
+
     assert rclpy_context.spin_until(lambda: pub.get_subscription_count() > 0, timeout=20.0)
     k = 0
+    base = now_ns()
     while not stamps and k < 2000:
-        pub.publish(sample(10.0 + 0.01 * k))
+        pub.publish(sample(base + ms10 * k))
         rclpy_context.spin_for(0.01)
         k += 1
     assert stamps, graph.log
-    t0 = 20.0
+    t0_ns = max(now_ns(), base + ms10 * k) + 5 * ms10
+    t0 = t0_ns * 1e-9
     for burst in range(6):  # bursts of eight 10 ms samples, as after a lockstep stop
         for k in range(8):
-            pub.publish(sample(t0 + 0.01 * (8 * burst + k)))
+            pub.publish(sample(t0_ns + ms10 * (8 * burst + k)))
         rclpy_context.spin_for(0.1)
 
     def measured() -> list[float]:
