@@ -108,7 +108,7 @@ def test_dynamixel_reader_returns_only_packets_that_were_sent(values, damage):
         assert pkt.is_status
         assert dxl.status(pkt.servo_id, pkt.error, pkt.data) in sent
     if len(packets) < len(values):
-        assert reader.errors > 0  # every loss is counted, never silent
+        assert reader.errors > 0 or reader.pending > 0  # counted, or a packet still incomplete
 
 
 samples_st = st.lists(st.builds(
