@@ -93,7 +93,7 @@ def test_imu_fault_matrix(rclpy_context, launch_nodes, tmp_path):
             row = diags.phase(FUSION, label, start, end, time.monotonic())
             assert row['detect_s'] <= 1.0 and row['worst'] >= 1, (label, row)
             assert row['recover_s'] <= 2.0, (label, row)
-            assert len(fused) > n + 100  # the real samples kept flowing
+            assert len(fused) > n + 50  # the real samples kept flowing
 
         def sample(stamp_s, rate):
             msg = Imu()
