@@ -62,8 +62,12 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
         pub = probe.create_publisher(JointState, 'joint_commands', 10)
         params = {'port': str(link), 'protocol': protocol, 'reconnect_period': 0.1,
                   'command_timeout': 2.0}
+        # The emulator shares this process with the test's executor, on two busy CPUs: its
+        # bytes may leave late, which costs readings (counted) but must invent none.
         if protocol == 'dynamixel':
-            params.update(cycle_rate=50.0, read_margin=0.05)  # two CPUs shared by the suite
+            params.update(cycle_rate=50.0, read_margin=0.05)
+        else:
+            params.update(read_margin=0.1)
         launch_nodes([NodeLaunch('myrmex_hw', 'servo_bridge', 'servo_bridge',
                                  ('servo_bridge.yaml',), params)], wait_topics=['joint_states'])
 
