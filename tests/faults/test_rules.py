@@ -115,7 +115,8 @@ def test_references_are_clamped_to_the_reachable_box():
 
 
 def test_the_reachable_box_is_reachable():
-    """min/max_height and max_tilt of posture_controller: the nominal stance reaches them."""
+    """posture_controller's pose_min/max_height and pose_max_tilt: the nominal stance reaches
+    them."""
     import myrmex_kinematics as mk
 
     model = load_model()

@@ -73,11 +73,11 @@ TABLE = ParamTable([
               'at the door (s); 0: no bound', (0.0, 3600.0)),
     ParamSpec('quat_tolerance', 0.01, 'a body_pose or imu/data quaternion whose norm is further '
               'than this from 1 is refused; within it, it is normalised', (0.0, 0.5)),
-    ParamSpec('min_height', 0.03, 'body_pose heights below this are clamped to it (m): the '
+    ParamSpec('pose_min_height', 0.03, 'body_pose heights below this are clamped to it (m): the '
               'lowest body the nominal stance reaches within the joint limits', (0.0, 0.25)),
-    ParamSpec('max_height', 0.20, 'body_pose heights above this are clamped to it (m): the '
+    ParamSpec('pose_max_height', 0.20, 'body_pose heights above this are clamped to it (m): the '
               'highest body the nominal stance reaches within the joint limits', (0.03, 0.3)),
-    ParamSpec('max_tilt', 0.35, 'body_pose roll and pitch references are clamped to +-this '
+    ParamSpec('pose_max_tilt', 0.35, 'body_pose roll and pitch references are clamped to +-this '
               '(rad); the nominal stance reaches 28 deg of roll', (0.0, 1.0)),
     ParamSpec('max_backoff', 4, 'halvings of an infeasible stance step before holding',
               (0, 10)),

@@ -22,9 +22,10 @@ stamped more than ``future_tolerance`` ahead of the node clock or more than
 (stamped in the future of the tick) is not used, so the core holds and reports it missing.
 ``body_pose`` and ``imu/data`` quaternions are normalised within ``quat_tolerance`` and
 refused beyond it or when not finite; ``body_pose`` height and attitude are clamped to
-``min_height``..``max_height`` and ``+-max_tilt`` with a WARN until a reachable reference
-arrives. Every published joint moves at most the servo speed of the robot description times
-``period`` from the previous command (the clipped command becomes the core's state).
+``pose_min_height``..``pose_max_height`` and ``+-pose_max_tilt`` with a WARN until a reachable
+reference arrives. Every published joint moves at most the servo speed of the robot
+description times ``period`` from the previous command (the clipped command becomes the core's
+state).
 Refusals are logged (throttled), counted and on ``/diagnostics`` (WARN) for 1 s.
 """
 
@@ -149,8 +150,9 @@ class PostureControllerNode(Node):
         for gate in self._gates.values():
             gate.future_tolerance = float(values['future_tolerance'])
             gate.max_age = float(values['max_input_age'])
-        self._limits = ReferenceLimits(float(values['min_height']), float(values['max_height']),
-                                       float(values['max_tilt']))
+        self._limits = ReferenceLimits(float(values['pose_min_height']),
+                                       float(values['pose_max_height']),
+                                       float(values['pose_max_tilt']))
 
     # -- inputs
 
