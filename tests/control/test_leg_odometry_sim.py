@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from myrmex_bringup.experiments.cli import SIM_LOCKSTEP
+from myrmex_bringup.experiments.execute import SIM_LOCKSTEP
 from myrmex_bringup.experiments.nodes.runner import graph_for, run_graph
 from myrmex_bringup.experiments.spec import WALK_SIM, Setpoint, walk
 from myrmex_kinematics.frames import rot_z

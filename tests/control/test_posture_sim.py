@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from myrmex_bringup.experiments.analysis import analyse, margin_series
-from myrmex_bringup.experiments.cli import SIM_LOCKSTEP
+from myrmex_bringup.experiments.execute import SIM_LOCKSTEP
 from myrmex_bringup.experiments.nodes.driver import ExperimentDriver
 from myrmex_bringup.experiments.nodes.runner import graph_for
 from myrmex_bringup.experiments.spec import Setpoint, still, walk

@@ -7,13 +7,13 @@ import json
 import pytest
 
 from myrmex_bringup.experiments.analysis import analyse
-from myrmex_bringup.experiments.cli import _feet_fn, plan_experiment
 from myrmex_bringup.experiments.closed_loop import (
     _terrain_height,
     link_contact_means,
     main,
     run_closed_loop,
 )
+from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
 from myrmex_bringup.experiments.spec import EXPERIMENTS
 
 pytestmark = pytest.mark.integration

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from myrmex_bringup.experiments import cli
+from myrmex_bringup.experiments import execute
 from myrmex_bringup.experiments.analysis import FRONT_FOOT_X
 from myrmex_bringup.experiments.matrix import (
     CASES,
@@ -87,7 +87,7 @@ def test_runs_differ_in_seed_and_start_phase(index: int) -> None:
     exp, _ = experiment_for(walk)
     (run,) = exp.runs
     assert run.sim['seed'] == walk.seed and run.duration == WALK_DURATION
-    plan, params = cli.plan_experiment(exp)
+    plan, params = execute.plan_experiment(exp)
     assert plan[0][1] == WALK_DURATION
     assert params['extent'][0] == pytest.approx(walk.terrain_start())
 
@@ -266,7 +266,7 @@ def test_demo_starts_on_flat_ground_before_terrain_a_like_the_launcher() -> None
     from myrmex_sim.scenarios import make_scenario
 
     exp = EXPERIMENTS['demo']
-    plan, params = cli.plan_experiment(exp)
+    plan, params = execute.plan_experiment(exp)
     run, duration, _ = plan[0]
     assert run.scenario == 'table2_A' and 'terrain_start' not in run.sim
     x0, x1, _, _ = params['extent']
@@ -278,7 +278,7 @@ def test_demo_starts_on_flat_ground_before_terrain_a_like_the_launcher() -> None
     cfg = config_from_params(SIM_PARAMS.validated(
         {k: v for k, v in sim.parameters.items() if k in {s.name for s in SIM_PARAMS}}))
     launched = make_scenario(cfg.scenario, cfg.seed, cfg.options).terrain
-    assert launched.boxes == cli._scenario(run).terrain.boxes
+    assert launched.boxes == execute._scenario(run).terrain.boxes
     assert all(b.center[0] - b.half_extents[0] >= 0.5 - 1e-9 for b in launched.boxes)
 
 

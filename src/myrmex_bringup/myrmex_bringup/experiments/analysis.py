@@ -263,3 +263,33 @@ def analyse(kind: str, recordings: Mapping[str, Recording], t0: Mapping[str, flo
 
 
 __all__ += ['margin_series', 'metric_windows', 'yaw_series', 'DEG']
+
+
+WALK_DURATION = 30.0  # s of walking at 0.06 m/s per run (the issue's "distance in 30 s")
+FALL_TILT = math.radians(30.0)  # a body tilted further than this has fallen
+
+
+def walk_extras(t: np.ndarray, gt: np.ndarray, t0: float,
+                extent: Sequence[float] | None) -> dict[str, float]:
+    """Distance in the first :data:`WALK_DURATION` s, falls, and whether the patch was crossed.
+
+    Args:
+        t: ground-truth times (N,), s.
+        gt: ground-truth rows (N, 7): position (m) and quaternion (x, y, z, w).
+        t0: time the walk started, s.
+        extent: the terrain feature's ``(x0, x1, y0, y1)``, m, if any.
+    """
+    sel = (t >= t0) & (t <= t0 + WALK_DURATION + 1e-9)
+    if not np.any(sel):
+        return {'distance_30s_m': math.nan, 'fell': math.nan, 'crossed': math.nan}
+    pos = gt[sel, 0:3]
+    rp = attitude_from_quats(gt[sel, 3:7])
+    tilt = float(np.max(np.abs(rp)))
+    out = {'distance_30s_m': float(np.hypot(*(pos[-1, :2] - pos[0, :2]))),
+           'fell': float(tilt > FALL_TILT),
+           'max_tilt_deg': math.degrees(tilt)}
+    if extent is not None:
+        # Crossed and left: the rear feet (as far behind as the front ones are ahead) past
+        # the far edge.
+        out['crossed'] = float(np.max(pos[:, 0]) > extent[1] + FRONT_FOOT_X)
+    return out

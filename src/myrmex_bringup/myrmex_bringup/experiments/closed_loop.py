@@ -137,7 +137,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         ``contacts``) and the controller's ``attitude_error`` (roll, pitch, rad), for
         :func:`myrmex_bringup.experiments.analysis.analyse`.
     """
-    from myrmex_bringup.experiments.cli import sim_config
+    from myrmex_bringup.experiments.execute import sim_config
     import myrmex_kinematics as mk
     from myrmex_sim.robot import JOINT_NAMES, load_robot_info
     from myrmex_sim.sim import Simulator
@@ -258,7 +258,7 @@ def _delayed(schedule: Callable[[float], Setpoint],
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one walking experiment in-process and print its metrics as one JSON line."""
-    from myrmex_bringup.experiments.cli import _feet_fn, plan_experiment
+    from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
 
     walking = sorted(n for n, e in EXPERIMENTS.items() if e.kind == 'walk')
     parser = argparse.ArgumentParser(prog='closed_loop', description=__doc__.split('\n')[0])

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from myrmex_bringup.experiments.analysis import WALK_DURATION, walk_extras
 from myrmex_bringup.experiments.spec import EXPERIMENTS, Experiment, Run, walk
 
 __all__ = [
@@ -46,10 +47,8 @@ __all__ = [
     'BACKEND_FOLDERS',
 ]
 
-WALK_DURATION = 30.0  # s of walking at 0.06 m/s per run (the issue's "distance in 30 s")
 SEED_BASE = 1000
 PHASE_STEP = 0.01  # m of extra start distance per run (10 runs span one 0.1 m stride)
-FALL_TILT = math.radians(30.0)  # a body tilted further than this has fallen
 
 
 @dataclass(frozen=True)
@@ -250,35 +249,6 @@ def _merge(a: Mapping[str, Mapping[str, Any]],
     return out
 
 
-def walk_extras(t: np.ndarray, gt: np.ndarray, t0: float,
-                extent: Sequence[float] | None) -> dict[str, float]:
-    """Distance in the first :data:`WALK_DURATION` s, falls, and whether the patch was crossed.
-
-    Args:
-        t: ground-truth times (N,), s.
-        gt: ground-truth rows (N, 7): position (m) and quaternion (x, y, z, w).
-        t0: time the walk started, s.
-        extent: the terrain feature's ``(x0, x1, y0, y1)``, m, if any.
-    """
-    from myrmex_bringup.experiments.analysis import FRONT_FOOT_X
-    from myrmex_bringup.experiments.metrics import attitude_from_quats
-
-    sel = (t >= t0) & (t <= t0 + WALK_DURATION + 1e-9)
-    if not np.any(sel):
-        return {'distance_30s_m': math.nan, 'fell': math.nan, 'crossed': math.nan}
-    pos = gt[sel, 0:3]
-    rp = attitude_from_quats(gt[sel, 3:7])
-    tilt = float(np.max(np.abs(rp)))
-    out = {'distance_30s_m': float(np.hypot(*(pos[-1, :2] - pos[0, :2]))),
-           'fell': float(tilt > FALL_TILT),
-           'max_tilt_deg': math.degrees(tilt)}
-    if extent is not None:
-        # Crossed and left: the rear feet (as far behind as the front ones are ahead) past
-        # the far edge.
-        out['crossed'] = float(np.max(pos[:, 0]) > extent[1] + FRONT_FOOT_X)
-    return out
-
-
 def _json_safe(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -314,7 +284,7 @@ def run_matrix(keys: Sequence[RunKey], output: Path, backend: str, execute: Exec
         log: progress lines.
     """
     from myrmex_bringup.experiments.analysis import analyse
-    from myrmex_bringup.experiments.cli import _feet_fn, plan_experiment
+    from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
 
     feet = _feet_fn()
     for n, key in enumerate(keys, 1):

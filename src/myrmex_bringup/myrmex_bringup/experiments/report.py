@@ -216,7 +216,7 @@ def plot_cases(output: Path, results: Sequence[Mapping[str, Any]]) -> list[Path]
     by the worst error on a rig; a rig's plot shows the default's), drawn by the experiments'
     own :func:`~myrmex_bringup.experiments.plots.plot_experiment` (metric window, paper band).
     """
-    from myrmex_bringup.experiments.cli import plan_experiment
+    from myrmex_bringup.experiments.execute import plan_experiment
     from myrmex_bringup.experiments.matrix import RunKey, experiment_for
     from myrmex_bringup.experiments.plots import plot_experiment
     from myrmex_bringup.experiments.record import Recording
