@@ -238,7 +238,7 @@ def test_a_lift_off_waits_for_lagging_feet_so_the_body_does_not_drop_onto_them(e
     them, by millimetres at every switch; with it, by less than the touchdown tolerance,
     whether the planner knows the feet from the encoders or by their loads (the efforts)."""
     def walk(wait: float) -> tuple[Plant, float]:
-        plant = Plant(instant(liftoff_wait=wait), lag=0.08, efforts=efforts)
+        plant = Plant(instant(swing_mode='paper', liftoff_wait=wait), lag=0.08, efforts=efforts)
         plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
         masks = np.array([r['mask'] for r in plant.log])
         switches = int(np.sum(np.any(masks[1:] & ~masks[:-1], axis=1)))
@@ -260,7 +260,7 @@ def test_a_foot_stopped_above_its_touchdown_point_ends_the_wait(efforts):
     """A foot that lands on a 3 mm bump stays above its touchdown point: from the encoders
     alone the lift-off waits one tick, until the foot has stopped coming down; with the
     efforts its load says it is down (twice in a row) and the others' loads end the wait."""
-    plant = Plant(instant(), bump={1: 0.003}, efforts=efforts)
+    plant = Plant(instant(swing_mode='paper'), bump={1: 0.003}, efforts=efforts)
     plant.run(0.0, 9.0, (0.06, 0.0, 0.0))
     held = np.array([r['held'] for r in plant.log])
     assert not any(r['messages'] for r in plant.log)
@@ -272,7 +272,8 @@ def test_a_foot_that_keeps_lagging_times_the_wait_out_and_says_so():
     """Leg 2's servo is slow (300 ms): its foot is still coming down, millimetres up, when
     the other tripod should lift. Within ``touchdown_window`` of its AEP it is waited for
     until ``liftoff_wait``; further away it is not about to land, and nothing waits."""
-    plant = Plant(instant(liftoff_wait=0.1, touchdown_window=0.05), lag=0.01, slow={1: 0.3})
+    plant = Plant(instant(swing_mode='paper', liftoff_wait=0.1, touchdown_window=0.05), lag=0.01,
+                  slow={1: 0.3})
     plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
     messages = [m for r in plant.log for m in r['messages']]
     assert plant.planner.liftoff_timeouts >= 1
@@ -280,7 +281,8 @@ def test_a_foot_that_keeps_lagging_times_the_wait_out_and_says_so():
                         r'\(\d+\.\d mm above, nan N\) to land; lifting anyway', messages[0])
     assert max(r['held'] for r in plant.log) == pytest.approx(0.1)
 
-    plant = Plant(instant(liftoff_wait=0.1, touchdown_window=0.002), lag=0.01, slow={1: 0.3})
+    plant = Plant(instant(swing_mode='paper', liftoff_wait=0.1, touchdown_window=0.002), lag=0.01,
+                  slow={1: 0.3})
     plant.run(0.0, 6.0, (0.06, 0.0, 0.0))
     assert plant.planner.liftoff_timeouts == 0
     assert not any(r['messages'] for r in plant.log)
@@ -444,8 +446,8 @@ def test_lead_time_targets_are_the_plan_ahead_and_after_touchdown_the_ground():
     touchdown it is the landed foot carried back by the twist (fixed on the ground)."""
     lead, dt = 0.075, 0.005
     steps = round(lead / dt)
-    ahead = GaitPlanner(MODEL, GaitConfig(lead_time=lead))
-    plain = GaitPlanner(MODEL, GaitConfig(lead_time=0.0))
+    ahead = GaitPlanner(MODEL, GaitConfig(lead_time=lead, swing_mode='paper'))
+    plain = GaitPlanner(MODEL, GaitConfig(lead_time=0.0, swing_mode='paper'))
     out_ahead, out_plain, pred = [], [], []
     for k in range(round(4.0 / dt)):
         t = k * dt

@@ -109,20 +109,41 @@ What it can assume about feet at the transitions:
   tripod) and never two adjacent legs in swing.
 """
 
+
 from __future__ import annotations
 
-from collections.abc import Mapping
-import contextlib
-from dataclasses import dataclass, field, replace
-import enum
+from collections import deque
+from dataclasses import replace
 import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import swing as reactive
+from .contact import ContactEstimate, ContactEstimator, FootContact, ServoCommand
 from .errors import GaitError
-from .trajectory import JointSpline, SwingCurve
+from .gait_geometry import JointSwing, foot_joint_target, ground_plane, planar_flow, solve_swing
+from .gait_pattern import (
+    ADJACENT_PAIRS,
+    GAITS,
+    MIN_DUTY_FACTOR,
+    PATTERNS,
+    leg_windows,
+    neighbours,
+    swing_mask,
+)
+from .gait_types import (
+    SWING_MODES,
+    TOUCHDOWN_REFERENCES,
+    BodyTwist,
+    GaitConfig,
+    GaitMode,
+    GaitStatus,
+    SwingTargets,
+    VelocityCommand,
+)
+from .trajectory import SwingCurve
 
 if TYPE_CHECKING:
     from myrmex_kinematics import HexapodModel
@@ -133,13 +154,15 @@ __all__ = [
     'MIN_DUTY_FACTOR',
     'PATTERNS',
     'STALL_DESCENT',
+    'SWING_MODES',
+    'TOUCHDOWN_REFERENCES',
     'BodyTwist',
     'GaitConfig',
     'GaitMode',
     'GaitPlanner',
     'GaitStatus',
+    'ServoCommand',
     'SwingTargets',
-    'TOUCHDOWN_REFERENCES',
     'VelocityCommand',
     'ground_plane',
     'leg_windows',
@@ -149,304 +172,12 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-GAITS = ('tripod', 'ripple', 'wave')
-TOUCHDOWN_REFERENCES = ('lift_off', 'stance_plane')
-
-#: Phase offset of each leg 1..6 (index 0..5), in cycles.
-PATTERNS: Mapping[str, tuple[float, ...]] = {
-    'tripod': (0.0, 0.5, 0.0, 0.5, 0.0, 0.5),
-    'ripple': (4 / 6, 2 / 6, 0.0, 1 / 6, 5 / 6, 3 / 6),
-    'wave': (2 / 6, 1 / 6, 0.0, 5 / 6, 4 / 6, 3 / 6),
-}
-
-#: Smallest duty factor with which a pattern never lifts two adjacent legs together.
-MIN_DUTY_FACTOR: Mapping[str, float] = {'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6}
-
-#: Adjacent legs (indices 0..5): same-side neighbours and the two legs of each segment.
-ADJACENT_PAIRS: tuple[tuple[int, int], ...] = (
-    (0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5))
-
-_JOINTS = ('thigh', 'femur', 'tibia')
-
-
 #: A landing foot that came down less than this in a tick of a lift-off's wait has stopped
 #: (stuck above the ground, or resting on it lightly): the wait ends, m.
 STALL_DESCENT = 0.0001
 
-_PHASE_TICKS = 720_000_000  # phase quantum (cycles / tick): windows partition exactly
-
-
-def leg_windows(gait: str, duty_factor: float, phase: float) -> tuple[BoolArray, FloatArray]:
-    """Swing windows of the pattern at gait phase ``phase`` (cycles).
-
-    The phase is quantised to ``1 / 720e6`` cycle and the windows computed in integers, so
-    windows that meet (tripod at ``beta = 1/2``, ripple at ``2/3``) partition the cycle
-    exactly: no rounding ever puts two legs' windows on the same instant.
-
-    Args:
-        gait: one of :data:`GAITS`.
-        duty_factor: support fraction of the cycle, ``0 < beta < 1``.
-        phase: gait phase in cycles (any real; only its fractional part matters).
-
-    Returns:
-        ``(in_swing, tau)``: ``(6,)`` bool, and ``(6,)`` swing progress in ``[0, 1)``
-        (0 where not in swing).
-    """
-    n = _PHASE_TICKS
-    p = round((phase % 1.0) * n) % n
-    offsets = np.array([round(o * n) for o in PATTERNS[gait]], dtype=np.int64)
-    width = round((1.0 - duty_factor) * n)
-    lp = np.mod(p - offsets, n)
-    inside = lp < width
-    tau = np.where(inside, lp / max(width, 1), 0.0)
-    return np.asarray(inside), np.asarray(tau, dtype=float)
-
-
-def swing_mask(gait: str, duty_factor: float, phase: float) -> BoolArray:
-    """Which legs the pattern puts in swing at gait phase ``phase`` (cycles): ``(6,)`` bool."""
-    return leg_windows(gait, duty_factor, phase)[0]
-
-
-class GaitMode(enum.Enum):
-    """What the planner is doing."""
-
-    STANDING = 'standing'    #: all six legs in stance, zero twist
-    WALKING = 'walking'      #: the pattern runs with the commanded twist
-    STOPPING = 'stopping'    #: no command: twist to zero, re-centre the feet, then stand
-    SWITCHING = 'switching'  #: a new pattern is pending: twist to zero, land every leg
-
-
-@dataclass(frozen=True)
-class GaitConfig:
-    """Planner settings (the ``gait_planner`` parameters; see ``gait_params.py``).
-
-    Attributes:
-        gait: pattern, one of :data:`GAITS`.
-        duty_factors: support fraction per gait name.
-        cycle_time: T_c, s.
-        stride_length: longest foot travel during one stance, m (<= 0.1, the paper's).
-        step_height: lift above the PEP-AEP chord at mid-swing, m.
-        max_speed: limit of ``|(vx, vy)|``, m/s.
-        max_yaw_rate: limit of ``|wz|``, rad/s.
-        max_accel: linear acceleration limit of the published twist, m/s^2.
-        max_yaw_accel: yaw acceleration limit of the published twist, rad/s^2.
-        cmd_timeout: a command older than this is ignored (stop), s.
-        settle_tolerance: a foot this close to its neutral point (horizontally) needs no
-            re-centring step when stopping, m.
-        knots: samples of the swing curve solved by the IK (the paper's n_s).
-        touchdown_depth: the AEP lies this far below its reference height, m; 0 by default:
-            with stiff position servos a foot aimed below the ground lifts the body when it
-            lands (1 mm made it hop at tripod switches on flat ground).
-        touchdown_reference: the AEP's reference height, one of
-            :data:`TOUCHDOWN_REFERENCES`: ``lift_off`` (the PEP's height) or
-            ``stance_plane`` (the plane of the measured feet on the ground at lift-off, at
-            ``AEP_xy``).
-        liftoff_load: a landing foot whose vertical ground reaction (from the joint
-            efforts) reaches this is down, N.
-        touchdown_tolerance: without efforts, a landing foot measured this close above its
-            AEP (or lower) is down, m.
-        liftoff_wait: longest time a lift-off in the tick of a touchdown waits for the
-            landing feet, s; then the legs lift anyway and it is reported; 0: no waiting.
-        touchdown_window: a landing foot measured further than this from its AEP (above or
-            below) is not waited for, m.
-        lead_time: the swing targets of a tick are the plan this far ahead of the tick, s
-            (past the touchdown: the landed foot carried back by the twist). Set to the
-            posture controller's period, in which its servos move to each command, the feet
-            follow the plan instead of one period behind it and the last command of a swing
-            is its touchdown point; 0 (default): the plan at the tick, as in the paper.
-        deadband_speed: commands below this speed count as zero, m/s.
-        deadband_yaw: yaw rates below this count as zero, rad/s.
-        max_step_dt: longest time step integrated at once (a stalled clock), s.
-    """
-
-    gait: str = 'tripod'
-    duty_factors: Mapping[str, float] = field(default_factory=lambda: {
-        'tripod': 0.5, 'ripple': 2 / 3, 'wave': 5 / 6})
-    cycle_time: float = 1.5
-    stride_length: float = 0.1
-    step_height: float = 0.03
-    max_speed: float = 0.06
-    max_yaw_rate: float = 0.3
-    max_accel: float = 0.3
-    max_yaw_accel: float = 1.5
-    cmd_timeout: float = 0.5
-    settle_tolerance: float = 0.006
-    knots: int = 9
-    touchdown_depth: float = 0.0
-    touchdown_reference: str = 'lift_off'
-    touchdown_tolerance: float = 0.0005
-    touchdown_window: float = 0.005
-    liftoff_load: float = 1.0
-    liftoff_wait: float = 0.1
-    lead_time: float = 0.0
-    deadband_speed: float = 1e-3
-    deadband_yaw: float = 1e-3
-    max_step_dt: float = 0.1
-
-    def __post_init__(self) -> None:
-        errors = []
-        if self.gait not in GAITS:
-            errors.append(f'gait: {self.gait!r} is not one of {", ".join(GAITS)}')
-        for name in GAITS:
-            beta = self.duty_factors.get(name)
-            if beta is None or not MIN_DUTY_FACTOR[name] - 1e-9 <= beta < 1.0:
-                errors.append(f'{name}_duty_factor: {beta!r} must be in '
-                              f'[{MIN_DUTY_FACTOR[name]:.4g}, 1)')
-        positive = ('cycle_time', 'stride_length', 'max_accel', 'max_yaw_accel',
-                    'cmd_timeout', 'settle_tolerance', 'max_step_dt')
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                errors.append(f'{name}: must be positive and finite, got {value!r}')
-        for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
-                     'deadband_yaw', 'touchdown_depth', 'lead_time', 'liftoff_load',
-                     'liftoff_wait', 'touchdown_tolerance', 'touchdown_window'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                errors.append(f'{name}: must be non-negative and finite, got {value!r}')
-        if self.touchdown_reference not in TOUCHDOWN_REFERENCES:
-            errors.append(f'touchdown_reference: {self.touchdown_reference!r} is not one of '
-                          f'{", ".join(TOUCHDOWN_REFERENCES)}')
-        if self.knots < 3:
-            errors.append(f'knots: at least 3, got {self.knots}')
-        if errors:
-            raise GaitError('invalid gait configuration: ' + '; '.join(errors))
-
-    @property
-    def duty_factor(self) -> float:
-        """Duty factor of the selected gait."""
-        return float(self.duty_factors[self.gait])
-
-    def pattern_key(self) -> tuple[str, float, float]:
-        """The settings that define the phase pattern (changed only between swings)."""
-        return (self.gait, self.duty_factor, self.cycle_time)
-
-
-@dataclass(frozen=True)
-class VelocityCommand:
-    """A ``cmd_vel`` sample.
-
-    Attributes:
-        stamp: time it was received, s (same clock as ``t`` of :meth:`GaitPlanner.step`).
-        vx, vy: body velocity in base_link, m/s.
-        wz: yaw rate, rad/s.
-    """
-
-    stamp: float
-    vx: float
-    vy: float
-    wz: float
-
-    def __post_init__(self) -> None:
-        values = (self.stamp, self.vx, self.vy, self.wz)
-        if not all(math.isfinite(v) for v in values):
-            msg = (f'cmd_vel: non-finite command (vx {self.vx!r}, vy {self.vy!r}, '
-                   f'wz {self.wz!r})')
-            raise GaitError(msg)
-
-
-@dataclass(frozen=True)
-class SwingTargets:
-    """Joint targets of the legs in swing at one tick.
-
-    Attributes:
-        mask: ``(6,)`` bool, legs in swing.
-        position: ``(6, 3)`` rad, targets (meaningful where ``mask``).
-        velocity: ``(6, 3)`` rad/s, target velocities (meaningful where ``mask``).
-    """
-
-    mask: BoolArray
-    position: FloatArray
-    velocity: FloatArray
-
-    def joint_names(self) -> list[str]:
-        """Names of the swing legs' joints, in leg order."""
-        return [f'leg{i + 1}_{j}' for i in range(6) if self.mask[i] for j in _JOINTS]
-
-    def positions(self) -> list[float]:
-        """Targets of :meth:`joint_names`, rad."""
-        return [float(x) for x in self.position[self.mask].reshape(-1)]
-
-    def velocities(self) -> list[float]:
-        """Target velocities of :meth:`joint_names`, rad/s."""
-        return [float(x) for x in self.velocity[self.mask].reshape(-1)]
-
-
-@dataclass(frozen=True)
-class BodyTwist:
-    """Body motion the stance legs must produce, in base_link.
-
-    Attributes:
-        linear: ``(3,)`` m/s (z is always 0).
-        angular: ``(3,)`` rad/s (x, y are always 0).
-    """
-
-    linear: FloatArray
-    angular: FloatArray
-
-
-@dataclass(frozen=True)
-class GaitStatus:
-    """What the last step did, for logs and diagnostics.
-
-    Attributes:
-        mode: current :class:`GaitMode`.
-        phase: gait phase, cycles in ``[0, 1)``.
-        swing: ``(6,)`` legs in swing.
-        lifted: legs that lifted off in this step.
-        landed: legs that touched down in this step.
-        limited: the command was limited (speed, yaw rate or stride).
-        stale_command: no fresh command.
-        liftoff_held: s, how long the pending lift-off has waited for the landing feet to
-            be down (0 when none waits).
-        messages: human-readable problems of this step (shortened or skipped swings).
-    """
-
-    mode: GaitMode = GaitMode.STANDING
-    phase: float = 0.0
-    swing: BoolArray = field(default_factory=lambda: np.zeros(6, dtype=bool))
-    lifted: tuple[int, ...] = ()
-    landed: tuple[int, ...] = ()
-    limited: bool = False
-    stale_command: bool = True
-    liftoff_held: float = 0.0
-    messages: tuple[str, ...] = ()
-
-
-@dataclass
-class _Swing:
-    spline: JointSpline
-    curve: SwingCurve
-
-
-def _planar_flow(p_xy: FloatArray, v: FloatArray, wz: float, time: float) -> FloatArray:
-    """Points ``(..., 2)`` moved by the planar rigid motion of twist ``(v, wz)`` for ``time``.
-
-    This is ``exp(time * xi)`` acting on points fixed in the moving frame, expressed in the
-    frame at time zero: with ``time = -T`` it gives where a ground-fixed point seen at
-    ``p_xy`` is seen after the body moved for ``T``.
-    """
-    from myrmex_kinematics import twist_flow
-
-    R, c = twist_flow((v[0], v[1], 0.0), (0.0, 0.0, wz), time)
-    return np.asarray(p_xy @ R[:2, :2].T + c[:2])
-
-
-def ground_plane(points: ArrayLike) -> tuple[float, float, float] | None:
-    """Least-squares plane ``z = a + b x + c y`` through foot points ``(n, 3)`` m.
-
-    Returns ``(a, b, c)`` (m, and slopes dz/dx, dz/dy), or ``None`` for fewer than three
-    points or points whose horizontal positions are (nearly) collinear.
-    """
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    if len(p) < 3:
-        return None
-    A = np.column_stack([np.ones(len(p)), p[:, 0], p[:, 1]])
-    sv = np.linalg.svd(A[:, 1:] - A[:, 1:].mean(axis=0), compute_uv=False)
-    if sv[-1] < 1e-3 * max(float(sv[0]), 1e-12) or sv[-1] < 1e-4:
-        return None
-    coef = np.linalg.lstsq(A, p[:, 2], rcond=None)[0]
-    return float(coef[0]), float(coef[1]), float(coef[2])
+_Swing = JointSwing
+_planar_flow = planar_flow
 
 
 class GaitPlanner:
@@ -466,7 +197,7 @@ class GaitPlanner:
         self.mode = GaitMode.STANDING
         self.phase = 0.0
         self._t_prev: float | None = None
-        self._swings: list[_Swing | None] = [None] * 6
+        self._swings: list[_Swing | reactive.SwingState | None] = [None] * 6
         self._window_used = np.zeros(6, dtype=bool)
         self._recentred = np.zeros(6, dtype=int)
         self._pattern_start: float | None = None
@@ -478,6 +209,13 @@ class GaitPlanner:
         self.liftoff_waits = 0
         self.liftoff_timeouts = 0
         self._p_pred = self.neutral.copy()
+        self._q_last: FloatArray | None = None
+        #: The contact estimator, fed once per step; its last estimate is :attr:`contacts`.
+        self.estimator = ContactEstimator(model, self.config.contact)
+        self._command_stamp: float | None = None
+        self._footholds: deque[float] = deque(maxlen=self.config.foothold_memory)
+        #: Reactive swings that searched down to the depth without finding ground.
+        self.no_ground_events = 0
         self._twist = np.zeros(3)  # vx, vy, wz actually published
         self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
                                  bool] | None = None
@@ -491,6 +229,9 @@ class GaitPlanner:
         Everything else (limits, step height, timeouts) applies from the next step.
         """
         self.config = config
+        self.estimator.config = config.contact
+        if self._footholds.maxlen != config.foothold_memory:
+            self._footholds = deque(self._footholds, maxlen=config.foothold_memory)
         if self.mode is GaitMode.STANDING or config.pattern_key() == self._active.pattern_key():
             self._active = config
         else:
@@ -507,6 +248,22 @@ class GaitPlanner:
     def in_swing(self) -> BoolArray:
         """``(6,)`` legs currently in swing."""
         return np.array([s is not None for s in self._swings])
+
+    @property
+    def contacts(self) -> ContactEstimate:
+        """The contact estimate of the last step."""
+        return self.estimator.last
+
+    @property
+    def step_height(self) -> float:
+        """The step height the next swing gets, m: ``step_height``, or in ``reactive`` mode
+        that plus the largest height difference of the recent footholds
+        (:func:`myrmex_control.swing.adapted_step_height`)."""
+        cfg = self._active
+        if cfg.swing_mode != 'reactive':
+            return cfg.step_height
+        return reactive.adapted_step_height(cfg.step_height, np.array(self._footholds),
+                                            cfg.max_step_height)
 
     @property
     def predicted_feet(self) -> FloatArray:
@@ -543,7 +300,8 @@ class GaitPlanner:
         return cmd, limited
 
     def step(self, t: float, cmd: VelocityCommand | None, measured_q: ArrayLike | None,
-             measured_effort: ArrayLike | None = None) -> tuple[SwingTargets, BodyTwist]:
+             measured_effort: ArrayLike | None = None,
+             command: ServoCommand | None = None) -> tuple[SwingTargets, BodyTwist]:
         """Advance to time ``t`` and return this tick's swing targets and body twist.
 
         Args:
@@ -553,6 +311,8 @@ class GaitPlanner:
                 legs with a non-finite entry count as unknown.
             measured_effort: ``(6, 3)`` N m measured joint torques (same time as
                 ``measured_q``), or ``None``; non-finite entries count as unknown.
+            command: the latest joint command sent to the servos (``joint_commands``), the
+                contact estimator's reference for its ``tracking`` source, or ``None``.
 
         Raises:
             GaitError: ``measured_q`` or ``measured_effort`` has the wrong shape.
@@ -575,6 +335,11 @@ class GaitPlanner:
         else:
             dt = min(t - self._t_prev, self._active.max_step_dt)
         self._t_prev = t
+        if command is not None and command.stamp != self._command_stamp:
+            self._command_stamp = command.stamp
+            self.estimator.command(command, q_meas)
+        estimate = self.estimator.update(t, q_meas, tau_meas)
+        self._q_last = q_meas
 
         # 1. the command
         stale = cmd is None or t - cmd.stamp > self._active.cmd_timeout or t < cmd.stamp - 1.0
@@ -647,7 +412,18 @@ class GaitPlanner:
             phase = (self.phase + dt / cfg.cycle_time) % 1.0
             window, taus = leg_windows(cfg.gait, cfg.duty_factor, phase)
             p_meas = self._measured_feet(q_meas)
-            holding, down = self._hold_liftoff(window, p_meas, q_meas, tau_meas, dt, messages)
+            react = cfg.swing_mode == 'reactive'
+            # Reactive swings run on their own clock, whatever the phase does.
+            advanced = np.array([react and isinstance(sw, reactive.SwingState)
+                                 for sw in self._swings])
+            for i in np.flatnonzero(advanced):
+                if self._react_leg(int(i), dt, estimate, p_meas, position, velocity, messages):
+                    landed.append(int(i))
+            if react:
+                holding = self._hold_reactive(window, dt, messages)
+                down = np.zeros(6, dtype=bool)
+            else:
+                holding, down = self._hold_liftoff(window, p_meas, estimate, dt, messages)
             if holding:
                 window, taus = leg_windows(cfg.gait, cfg.duty_factor, self.phase)
             else:
@@ -656,21 +432,25 @@ class GaitPlanner:
             # Feet on the ground this tick: legs not in the air (landing or about to lift).
             grounded = np.array([self._swings[j] is None or not window[j] for j in range(6)])
             for i in range(6):
-                if not window[i] or down[i]:
+                if advanced[i]:
+                    sw = self._swings[i]
+                    if not (window[i] and isinstance(sw, reactive.SwingState)
+                            and sw.phase is reactive.SwingPhase.NO_GROUND
+                            and not self._window_used[i]):
+                        if not window[i]:
+                            self._window_used[i] = False
+                        continue
+                    self._swings[i] = None  # no ground last time: a new swing from here
+                if not react and (not window[i] or down[i]):
                     if not window[i]:
                         self._window_used[i] = False
                     if self._swings[i] is not None:
-                        swing = self._swings[i]
-                        assert swing is not None
-                        self._p_pred[i] = swing.curve.aep
-                        since = self._held if holding else held
-                        if since > 0.0:  # landed while a lift-off waited
-                            self._p_pred[i, :2] = _planar_flow(
-                                swing.curve.aep[:2], -self._twist[:2], -self._twist[2], since)
-                        self._swings[i] = None
+                        self._land_paper(i, self._held if holding else held)
                         landed.append(i)
                     continue
-                tau = float(taus[i])
+                if not window[i]:
+                    self._window_used[i] = False
+                    continue
                 if self._swings[i] is None and not self._window_used[i]:
                     self._window_used[i] = True
                     if self._may_lift(i):
@@ -682,12 +462,18 @@ class GaitPlanner:
                                                  self._ground(p_meas, grounded))
                         if note:
                             messages.append(note)
+                        if swing is not None and react:
+                            self._swings[i] = reactive.start(swing.curve.pep, swing.curve.aep,
+                                                             swing.curve.height, t_sw)
+                            position[i], velocity[i] = swing.spline.evaluate(0.0)[:2]
+                            lifted.append(i)
+                            continue
                         if swing is not None:
                             self._swings[i] = swing
                             lifted.append(i)
-                swing = self._swings[i]
-                if swing is not None:
-                    position[i], velocity[i] = self._target(i, swing, tau, t_sw,
+                current = self._swings[i]
+                if isinstance(current, JointSwing):
+                    position[i], velocity[i] = self._target(i, current, float(taus[i]), t_sw,
                                                             self._held if holding else 0.0)
 
             if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
@@ -709,7 +495,10 @@ class GaitPlanner:
         self.status = GaitStatus(mode=self.mode, phase=self.phase, swing=mask,
                                  lifted=tuple(lifted), landed=tuple(landed), limited=limited,
                                  stale_command=stale, liftoff_held=self._held,
-                                 messages=tuple(messages))
+                                 messages=tuple(messages), no_ground=tuple(
+                                     i for i, sw in enumerate(self._swings)
+                                     if isinstance(sw, reactive.SwingState)
+                                     and sw.phase is reactive.SwingPhase.NO_GROUND))
         twist = BodyTwist(linear=np.array([self._twist[0], self._twist[1], 0.0]),
                           angular=np.array([0.0, 0.0, self._twist[2]]))
         return SwingTargets(mask, position, velocity), twist
@@ -730,35 +519,107 @@ class GaitPlanner:
         d = np.linalg.norm(self._p_pred[:, :2] - self.neutral[:, :2], axis=1)
         return np.asarray((d <= self._active.settle_tolerance) | (self._recentred >= 2))
 
+    def _land_paper(self, leg: int, since: float) -> None:
+        """A paper swing lands at its AEP (carried back by the twist for ``since`` s if it
+        landed while a lift-off waited)."""
+        swing = self._swings[leg]
+        assert swing is not None
+        self._p_pred[leg] = swing.curve.aep
+        if since > 0.0:
+            self._p_pred[leg, :2] = _planar_flow(swing.curve.aep[:2], -self._twist[:2],
+                                                 -self._twist[2], since)
+        self._swings[leg] = None
+
+    def _react_leg(self, leg: int, dt: float, estimate: ContactEstimate,
+                   p_meas: FloatArray | None, position: FloatArray, velocity: FloatArray,
+                   messages: list[str]) -> bool:
+        """Advance the reactive swing of ``leg`` by one tick; writes its joint targets into
+        ``position`` / ``velocity`` while it is in the air; returns whether it landed."""
+        sw = self._swings[leg]
+        assert isinstance(sw, reactive.SwingState)
+        contact = (None if estimate.state[leg] == int(FootContact.UNKNOWN)
+                   else bool(estimate.on_ground[leg]))
+        foot = None if p_meas is None else p_meas[leg]
+        before = sw.phase
+        sw = reactive.advance(sw, dt, contact, foot, self._active.swing)
+        if sw.phase is reactive.SwingPhase.LANDED:
+            self._p_pred[leg] = sw.foot
+            self._footholds.append(float(sw.foot[2] - sw.curve.pep[2]) if sw.retries == 0
+                                   else float(sw.foot[2] - sw.aep[2]))
+            self._swings[leg] = None
+            return True
+        self._swings[leg] = sw
+        if sw.phase is reactive.SwingPhase.NO_GROUND and before is not sw.phase:
+            self.no_ground_events += 1
+            messages.append(f'leg{leg + 1}: no ground within {self._active.swing.search_depth:.3f}'
+                            ' m below its touchdown point; the leg stays up and its '
+                            'neighbours stand')
+        if sw.phase is reactive.SwingPhase.RETRY and before is not sw.phase:
+            messages.append(f'leg{leg + 1}: blocked on its way forward; lifting '
+                            f'{self._active.swing.retry_lift:.3f} m higher (retry {sw.retries})')
+        solved = foot_joint_target(self.model, leg, sw.foot, sw.velocity)
+        if solved is None:
+            solved = foot_joint_target(self.model, leg, sw.foot, np.zeros(3))
+        if solved is not None:
+            position[leg], velocity[leg] = solved
+        else:  # out of reach: stay where the leg is measured
+            q = self._q_last[leg] if self._q_last is not None else self.model.q_stand[leg]
+            position[leg], velocity[leg] = q, np.zeros(3)
+        return False
+
+    def _hold_reactive(self, window: BoolArray, dt: float, messages: list[str]) -> bool:
+        """Reactive mode: whether the phase must stay where it is because legs would lift
+        while a leg whose window has closed is still in the air (searching for the ground,
+        or having found none); at most ``reactive_wait``."""
+        cfg = self._active
+        in_air = self.in_swing
+        late = np.flatnonzero(in_air & ~window)
+        lifting = [i for i in range(6) if window[i] and not in_air[i]
+                   and not self._window_used[i] and self._may_lift(i, wait=True)]
+        if dt <= 0.0 or not lifting or not late.size or (in_air & window).any():
+            return False
+        if self._held + dt > cfg.reactive_wait + 1e-9:
+            self.liftoff_timeouts += 1
+            messages.append(f'lift-off of {", ".join(f"leg{i + 1}" for i in lifting)} waited '
+                            f'{self._held:.3f} s for '
+                            f'{", ".join(f"leg{j + 1}" for j in late)} to land; lifting '
+                            'those whose neighbours stand')
+            return False
+        if self._held == 0.0:
+            self.liftoff_waits += 1
+        self._held += dt
+        return True
+
     def _hold_liftoff(self, window: BoolArray, p_meas: FloatArray | None,
-                      q_meas: FloatArray | None, tau_meas: FloatArray | None, dt: float,
+                      estimate: ContactEstimate, dt: float,
                       messages: list[str]) -> tuple[bool, BoolArray]:
         """Whether the phase must stay where it is: legs would lift off (``window`` is the
         new phase's) in the tick in which every leg in the air lands, and a landing foot is
         still on its way down; adds to ``self._held`` when it holds. Also returns the
         ``(6,)`` landing legs that are down already while it holds: they land now.
 
-        ``p_meas`` are the measured feet (FK of ``q_meas``). A foot is down when it was so
-        in this tick and the last (a foot that bounces off the ground as it lands, loaded
-        one tick and not the next, is waited for).
+        ``p_meas`` are the measured feet. A foot is down when the contact estimator has it
+        on the ground (its hysteresis: ``contact_touchdown_ticks`` estimates in a row, so a
+        foot that bounces as it lands is waited for); where the estimator knows nothing
+        (no efforts, no joint commands heard), when it is measured within
+        ``touchdown_tolerance`` above its AEP in this tick and the last.
         """
         cfg = self._active
         none = np.zeros(6, dtype=bool)
         in_air = self.in_swing
-        if cfg.liftoff_wait <= 0.0 or p_meas is None or q_meas is None or not in_air.any():
+        if cfg.liftoff_wait <= 0.0 or p_meas is None or not in_air.any():
             self._down_prev = none
             return False, none
         # (6,) m, height of each foot in the air above its AEP (NaN for the others)
         above = p_meas[:, 2] - np.array([s.curve.aep[2] if s is not None else math.nan
                                          for s in self._swings])
-        from myrmex_kinematics import foot_forces
-
-        loads = (np.full(6, math.nan) if tau_meas is None
-                 else np.asarray(foot_forces(self.model, q_meas, tau_meas))[:, 2])
+        loads = estimate.force
+        known = estimate.state != int(FootContact.UNKNOWN)
         with np.errstate(invalid='ignore'):
-            down_now = in_air & np.where(np.isfinite(loads), loads >= cfg.liftoff_load,
-                                         above <= cfg.touchdown_tolerance)
-        down_before, self._down_prev = self._down_prev, down_now
+            near = above <= cfg.touchdown_tolerance
+        down_before, self._down_prev = self._down_prev, in_air & near
+        down_now = in_air & np.where(known, estimate.on_ground, near)
+        down_twice = np.where(known, down_now, down_now & down_before)
         landing = np.flatnonzero(in_air & ~window)
         lifting = [i for i in range(6) if window[i] and not in_air[i]
                    and not self._window_used[i] and self._may_lift(i)]
@@ -768,7 +629,7 @@ class GaitPlanner:
         if self._held == 0.0:
             self._ever_down[:] = False
         self._ever_down |= down_now
-        down = (down_now & down_before)[landing]
+        down = down_twice[landing]
         # A foot further than that from its AEP is not about to land (a hole under it, or
         # the posture corrections moved it): nothing to wait for.
         far = np.abs(above[landing]) > cfg.touchdown_window
@@ -793,7 +654,12 @@ class GaitPlanner:
         early[landing[down]] = True
         return True, early
 
-    def _may_lift(self, leg: int) -> bool:
+    def _may_lift(self, leg: int, wait: bool = False) -> bool:
+        """Whether ``leg`` may lift now; in ``reactive`` mode not while a neighbour is in
+        the air (unless ``wait``: the lift-off is only being weighed)."""
+        if (not wait and self._active.swing_mode == 'reactive'
+                and any(self._swings[j] is not None for j in neighbours(leg))):
+            return False
         if self.mode is GaitMode.WALKING:
             return True
         if self.mode is GaitMode.STOPPING:
@@ -838,7 +704,7 @@ class GaitPlanner:
         attempts = [(f, 1.0) for f in (1.0, 0.5, 0.25, 0.0)] + [(0.0, 0.5), (0.0, 0.25)]
         for fraction, lift in attempts:
             target = pep + fraction * (aep - pep)
-            swing = self._solve(leg, SwingCurve(pep.copy(), target, cfg.step_height * lift))
+            swing = self._solve(leg, SwingCurve(pep.copy(), target, self.step_height * lift))
             if swing is not None:
                 note = '' if fraction == 1.0 and lift == 1.0 else (
                     f'leg{leg + 1}: swing shortened to {fraction:.0%} of the step and '
@@ -856,8 +722,6 @@ class GaitPlanner:
         command of a foot that has landed moves with the ground instead of holding it.
         ``held`` (s) is how long the phase has been held at ``tau`` (a lift-off waiting).
         """
-        from myrmex_kinematics import ik, jacobian
-
         ahead = tau + (self._active.lead_time + held) / t_sw
         if ahead <= 1.0:
             q, qd, _ = swing.spline.evaluate(ahead)
@@ -866,43 +730,12 @@ class GaitPlanner:
         wz = float(self._twist[2])
         aep = swing.curve.aep
         p = np.array([*_planar_flow(aep[:2], -v[:2], -wz, (ahead - 1.0) * t_sw), aep[2]])
-        targets = np.asarray(self.model.p_base_foot_stand, dtype=float).copy()
-        targets[leg] = p
-        result = ik(self.model, targets)
-        if bool(result.success[leg]):
-            q_all = np.asarray(result.q)
-            J = np.asarray(jacobian(self.model, q_all))[leg]
-            pd = -v - np.cross(np.array([0.0, 0.0, wz]), p)
-            with contextlib.suppress(np.linalg.LinAlgError):
-                return q_all[leg], np.linalg.solve(J, pd)
+        pd = -v - np.cross(np.array([0.0, 0.0, wz]), p)
+        solved = foot_joint_target(self.model, leg, p, pd)
+        if solved is not None:
+            return solved
         q_end, _, _ = swing.spline.evaluate(1.0)  # out of reach: hold the AEP
         return q_end, np.zeros(3)
 
     def _solve(self, leg: int, curve: SwingCurve) -> _Swing | None:
-        from myrmex_kinematics import ik, jacobian
-
-        n = self._active.knots
-        tau = np.linspace(0.0, 1.0, n)
-        p, dp, ddp = curve.evaluate(tau)
-        targets = np.broadcast_to(self.model.p_base_foot_stand, (n, 6, 3)).copy()
-        targets[:, leg] = p
-        result = ik(self.model, targets)
-        if not bool(np.all(result.success[:, leg])):
-            return None
-        q_all = np.asarray(result.q)
-        J_all = np.asarray(jacobian(self.model, q_all))
-        q = q_all[:, leg]
-        J = J_all[:, leg]
-        if np.min(np.abs(np.linalg.det(J))) < 1e-9:
-            return None
-        qd = np.linalg.solve(J, dp[..., None])[..., 0]
-        # Jdot qd as the directional derivative of J along qd (central difference).
-        eps = 1e-6
-        q_plus = q_all.copy()
-        q_minus = q_all.copy()
-        q_plus[:, leg] += eps * qd
-        q_minus[:, leg] -= eps * qd
-        Jd = (np.asarray(jacobian(self.model, q_plus))[:, leg]
-              - np.asarray(jacobian(self.model, q_minus))[:, leg]) / (2.0 * eps)
-        qdd = np.linalg.solve(J, (ddp - np.einsum('nij,nj->ni', Jd, qd))[..., None])[..., 0]
-        return _Swing(spline=JointSpline(tau, q, qd, qdd), curve=curve)
+        return solve_swing(self.model, leg, curve, self._active.knots)

@@ -5,7 +5,15 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from myrmex_control.gait import GAITS, MIN_DUTY_FACTOR, TOUCHDOWN_REFERENCES, GaitConfig
+from myrmex_control.contact import CONTACT_SOURCES, ContactConfig
+from myrmex_control.gait import (
+    GAITS,
+    MIN_DUTY_FACTOR,
+    SWING_MODES,
+    TOUCHDOWN_REFERENCES,
+    GaitConfig,
+)
+from myrmex_control.swing import SwingSettings
 from myrmex_ros_util.params import ParamSpec, ParamTable
 
 #: What starts a tick of the gait_planner node.
@@ -55,14 +63,51 @@ TABLE = ParamTable([
     ParamSpec('liftoff_wait', 0.1, 'longest time a lift-off in the tick of a touchdown '
               '(tripod at duty factor 0.5) waits for the landing feet to be down (s); then the '
               'legs lift anyway and a warning is logged; 0: no waiting', (0.0, 1.0)),
-    ParamSpec('liftoff_load', 1.0, 'a landing foot carrying this vertical load, computed '
-              'from the joint_states efforts, is down (N)', (0.0, 50.0)),
     ParamSpec('touchdown_window', 0.005, 'a landing foot measured further than this from its '
               'touchdown point, above or below (a hole under it, or moved by the posture '
               'corrections), is not waited for (m)', (0.0, 0.1)),
-    ParamSpec('touchdown_tolerance', 0.0005, 'without efforts in joint_states, a landing foot '
-              'measured this close above its touchdown point, or lower, is down (m)',
-              (0.0, 0.01)),
+    ParamSpec('touchdown_tolerance', 0.0005, 'where the contact estimator knows nothing (no '
+              'efforts, no joint_commands heard), a landing foot measured this close above its '
+              'touchdown point, or lower, is down (m)', (0.0, 0.01)),
+    ParamSpec('swing_mode', 'reactive', "how a swing ends: paper (the paper's predefined "
+              'curve, landing when the swing time is over) or reactive (where the foot meets '
+              'the ground: stops early, searches down late, lifts higher when blocked)',
+              choices=SWING_MODES),
+    ParamSpec('search_depth', 0.05, 'reactive: a swing foot that has not touched at its '
+              'touchdown point searches down this far, then reports no ground (m)',
+              (0.0, 0.1)),
+    ParamSpec('search_speed', 0.1, 'reactive: descent speed of the search (m/s)', (0.005, 1.0)),
+    ParamSpec('search_lead', 0.002, 'reactive: the search target is at most this below the '
+              'measured foot (m)', (0.0005, 0.02)),
+    ParamSpec('retry_lift', 0.025, 'reactive: a foot blocked on its way forward lifts this far '
+              'above where it was blocked and retries (m)', (0.0, 0.08)),
+    ParamSpec('max_retries', 2, 'reactive: retries of a blocked swing before the foot stays '
+              'where it was blocked', (0, 10)),
+    ParamSpec('max_step_height', 0.06, 'reactive: the step height grows by the largest height '
+              'difference of the recent footholds up to this (m)', (0.0, 0.1)),
+    ParamSpec('foothold_memory', 6, 'reactive: footholds remembered for the step height',
+              (1, 60)),
+    ParamSpec('reactive_wait', 0.8, 'reactive: longest a lift-off waits for a leg still '
+              'searching for the ground (s); then the legs whose neighbours stand lift',
+              (0.0, 5.0)),
+    ParamSpec('contact_source', 'auto', 'contact estimate from: effort (joint_states '
+              'efforts), tracking (the servos lagging their joint_commands) or auto (efforts '
+              'where a leg has them)', choices=CONTACT_SOURCES),
+    ParamSpec('contact_touchdown_force', 1.0, 'a foot in the air carrying this vertical load '
+              '(estimated) is touching down (N)', (0.0, 50.0)),
+    ParamSpec('contact_liftoff_force', 0.5, 'a foot on the ground carrying less than this is '
+              'lifting off (N); at most contact_touchdown_force', (0.0, 50.0)),
+    ParamSpec('contact_ticks', 2, 'estimates in a row past a threshold for a touchdown or a '
+              'lift-off', (1, 20)),
+    ParamSpec('servo_stiffness', 100.0, 'tracking source: joint stiffness of the position '
+              'servos, the torque per radian of lag (N m/rad)', (1.0, 10000.0)),
+    ParamSpec('servo_no_load_speed', 7.48, 'tracking source: the speed a servo moves at for a '
+              'command with speed 0 (rad/s; HSR-5990TG at 7.4 V)', (0.1, 50.0)),
+    ParamSpec('slip_distance', 0.002, 'a foot on the ground whose distance to the other feet '
+              'on the ground changes by more than this in one tick slips (m)',
+              (0.0001, 0.05)),
+    ParamSpec('joint_commands_timeout', 0.5, 'joint_commands older than this are no reference '
+              'for the tracking source (s)', (0.01, 10.0)),
     ParamSpec('lead_time', 0.0, 'swing targets are the plan this far ahead of their stamp '
               "(s); the posture controller's period makes the feet follow the plan without the "
               "servos' one-period lag; 0: the plan at the stamp", (0.0, 0.5), read_only=True),
@@ -99,7 +144,26 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         touchdown_reference=str(values['touchdown_reference']),
         touchdown_tolerance=float(values['touchdown_tolerance']),
         touchdown_window=float(values['touchdown_window']),
-        liftoff_load=float(values['liftoff_load']),
         liftoff_wait=float(values['liftoff_wait']),
         lead_time=float(values['lead_time']),
+        swing_mode=str(values['swing_mode']),
+        swing=SwingSettings(
+            search_depth=float(values['search_depth']),
+            search_speed=float(values['search_speed']),
+            search_lead=float(values['search_lead']),
+            retry_lift=float(values['retry_lift']),
+            max_retries=int(values['max_retries'])),
+        contact=ContactConfig(
+            source=str(values['contact_source']),
+            touchdown_force=float(values['contact_touchdown_force']),
+            liftoff_force=float(values['contact_liftoff_force']),
+            touchdown_ticks=int(values['contact_ticks']),
+            liftoff_ticks=int(values['contact_ticks']),
+            servo_stiffness=float(values['servo_stiffness']),
+            tracking_deadband=0.0,
+            no_load_speed=float(values['servo_no_load_speed']),
+            slip_distance=float(values['slip_distance'])),
+        max_step_height=float(values['max_step_height']),
+        foothold_memory=int(values['foothold_memory']),
+        reactive_wait=float(values['reactive_wait']),
     )

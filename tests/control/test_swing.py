@@ -1,0 +1,131 @@
+"""The reactive swing state machine (myrmex_control.swing): early, late, blocked, no ground."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+from myrmex_control.swing import (
+    SwingPhase,
+    SwingSettings,
+    adapted_step_height,
+    advance,
+    start,
+)
+
+PEP = np.array([0.16, -0.13, -0.10])
+AEP = np.array([0.22, -0.13, -0.10])
+DT = 0.02
+T_SW = 0.75
+CFG = SwingSettings()
+
+
+def fly(ground, cfg: SwingSettings = CFG, blocked_below: float | None = None,
+        block_x: float = math.inf, ticks: int = 200):
+    """Run a swing against a kinematic foot: it goes where it is commanded unless the ground
+    (``ground(x)``, m) or a riser (x beyond ``block_x`` below ``blocked_below``) stops it;
+    contact is the foot on the ground or against the riser. Returns the states."""
+    s = start(PEP, AEP, 0.03, T_SW)
+    foot = PEP.copy()
+    contact = True  # leaves the ground loaded
+    states = [s]
+    for _ in range(ticks):
+        s = advance(s, DT, contact, foot, cfg)
+        states.append(s)
+        if not s.in_air:
+            break
+        target = s.foot.copy()
+        against = blocked_below is not None and foot[0] <= block_x < target[0] and \
+            target[2] < blocked_below
+        if against:
+            target[0] = min(foot[0], block_x)
+        target[2] = max(target[2], ground(target[0]))
+        contact = against or target[2] <= ground(target[0]) + 1e-9
+        foot = target
+    return states
+
+
+def test_on_flat_ground_the_swing_ends_at_the_aep_when_the_curve_does():
+    states = fly(lambda x: AEP[2])
+    last = states[-1]
+    assert last.phase is SwingPhase.LANDED
+    np.testing.assert_allclose(last.foot, AEP, atol=1e-6)
+    # landed in the tick after the curve's end: no search below the ground
+    assert len(states) - 1 == pytest.approx(T_SW / DT + 1, abs=1)
+    assert min(s.foot[2] for s in states) >= AEP[2] - 1e-9
+
+
+def test_early_touchdown_stops_the_descent_where_the_foot_meets_the_ground():
+    block = AEP[2] + 0.02  # a 20 mm block under the second half of the step
+    states = fly(lambda x: block if x > 0.19 else AEP[2])
+    last = states[-1]
+    assert last.phase is SwingPhase.LANDED
+    assert last.foot[2] == pytest.approx(block, abs=1e-9)
+    assert last.elapsed < T_SW  # before the curve would have ended
+    assert all(s.phase is SwingPhase.TRANSFER for s in states[:-1])
+
+
+def test_late_touchdown_searches_down_and_lands_on_the_lower_ground():
+    low = AEP[2] - 0.045  # terrain D's 45 mm
+    states = fly(lambda x: low if x > 0.2 else AEP[2])
+    phases = [s.phase for s in states]
+    assert SwingPhase.SEARCH in phases
+    last = states[-1]
+    assert last.phase is SwingPhase.LANDED
+    assert last.foot[2] == pytest.approx(low, abs=CFG.search_speed * DT + 1e-9)
+    # the search takes depth / speed, within a tick or two
+    search_ticks = phases.count(SwingPhase.SEARCH)
+    assert search_ticks * DT == pytest.approx(0.045 / CFG.search_speed, abs=2 * DT)
+
+
+def test_no_ground_within_the_search_depth_is_reported_and_the_foot_holds_at_the_bottom():
+    states = fly(lambda x: -1.0, ticks=200)
+    last = states[-1]
+    assert last.phase is SwingPhase.NO_GROUND and last.in_air
+    assert last.foot[2] == pytest.approx(AEP[2] - CFG.search_depth)
+    assert CFG.search_depth >= 0.045
+    again = advance(last, DT, True, last.foot, CFG)
+    assert again is last  # NO_GROUND holds until the planner starts a new swing
+
+
+def test_a_blocked_foot_lifts_higher_and_retries_and_lands_on_the_step():
+    top = AEP[2] + 0.04  # a 40 mm riser at x = 0.185, higher than the 30 mm step height
+    states = fly(lambda x: top if x > 0.185 else PEP[2], blocked_below=top, block_x=0.185)
+    phases = [s.phase for s in states]
+    assert SwingPhase.RETRY in phases
+    last = states[-1]
+    assert last.phase is SwingPhase.LANDED
+    assert last.foot[2] == pytest.approx(top, abs=1e-9)
+    assert last.foot[0] > 0.185  # on top of the step, not in front of it
+    assert 1 <= last.retries <= CFG.max_retries
+
+
+def test_the_lift_off_load_is_no_touchdown():
+    """The foot leaves the ground loaded: contact counts only once it has been in the air."""
+    s = start(PEP, AEP, 0.03, T_SW)
+    for _ in range(5):
+        s = advance(s, DT, True, PEP, CFG)
+    assert s.phase is SwingPhase.TRANSFER and not s.airborne
+
+
+def test_without_a_contact_estimate_the_swing_lands_on_its_aep_as_the_paper_does():
+    s = start(PEP, AEP, 0.03, T_SW)
+    n = 0
+    while s.in_air:
+        s = advance(s, DT, None, None, CFG)
+        n += 1
+    np.testing.assert_allclose(s.foot, AEP)
+    assert n == round(T_SW / DT)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(0.0, 0.06), st.lists(st.floats(-0.06, 0.06), max_size=8))
+def test_the_step_height_grows_with_the_terrain_within_its_limits(base, steps):
+    h = adapted_step_height(base, np.array(steps), 0.06)
+    assert base <= h <= max(0.06, base)
+    if steps:
+        assert h == pytest.approx(min(base + max(abs(x) for x in steps), max(0.06, base)))
