@@ -128,3 +128,56 @@ def test_joint_state_efforts_reach_the_planner_only_when_every_joint_has_one(rcl
     np.testing.assert_allclose(node._effort.reshape(18), tau)
     node._on_joint_states(JointState(name=list(JOINT_NAMES), position=q, effort=tau[:6]))
     assert np.isnan(node._effort).all()
+
+
+def test_foot_contacts_are_published_every_tick_from_the_efforts(rclpy_context, gait):
+    """Standing on six feet that share the weight (efforts from ``tau = -J^T F``), every foot
+    reads its share and the contact code 1; without efforts and without ``joint_commands``
+    the estimate is unknown (-1, NaN)."""
+    import numpy as np
+    from sensor_msgs.msg import JointState
+
+    from myrmex_kinematics import jacobian
+
+    node, _, _, _ = gait
+    probe = rclpy_context.node('contacts_probe')
+    got: list[JointState] = []
+    probe.create_subscription(JointState, 'gait/foot_contacts', got.append, 100)
+    F = np.zeros((6, 3))
+    F[:, 2] = 35.0 / 6
+    tau = -np.einsum('lji,lj->li', jacobian(MODEL, MODEL.q_stand), F)
+    q = [float(x) for x in MODEL.q_stand.reshape(18)]
+    pub = probe.create_publisher(JointState, 'joint_states', 10)
+
+    def loaded() -> bool:
+        pub.publish(JointState(name=list(JOINT_NAMES), position=q,
+                               effort=[float(x) for x in tau.reshape(18)]))
+        return bool(got) and list(got[-1].position) == [1.0] * 6
+
+    assert rclpy_context.spin_until(loaded, timeout=10.0)
+    msg = got[-1]
+    assert list(msg.name) == [f'leg{i}_foot' for i in range(1, 7)]
+    np.testing.assert_allclose(msg.effort, 35.0 / 6, rtol=1e-6)
+
+    def unknown() -> bool:
+        pub.publish(JointState(name=list(JOINT_NAMES), position=q))
+        return bool(got) and list(got[-1].position) == [-1.0] * 6
+
+    assert rclpy_context.spin_until(unknown, timeout=10.0)
+    assert all(math.isnan(x) for x in got[-1].effort)
+
+
+def test_joint_commands_are_the_tracking_reference_and_partial_ones_are_refused(
+        rclpy_context, gait):
+    import numpy as np
+    from sensor_msgs.msg import JointState
+
+    node, _, _, _ = gait
+    q = [float(x) for x in MODEL.q_stand.reshape(18)]
+    node._on_joint_commands(JointState(name=list(JOINT_NAMES), position=q,
+                                       velocity=[-0.5] * 18))
+    assert node._command is not None
+    np.testing.assert_allclose(node._command.position, MODEL.q_stand)
+    np.testing.assert_allclose(node._command.speed, 0.5)
+    node._on_joint_commands(JointState(name=list(JOINT_NAMES[:6]), position=q[:6]))
+    assert node._commands_refused == 1

@@ -416,9 +416,9 @@ class GaitPlanner:
             # Reactive swings run on their own clock, whatever the phase does.
             advanced = np.array([react and isinstance(sw, reactive.SwingState)
                                  for sw in self._swings])
-            for i in np.flatnonzero(advanced):
-                if self._react_leg(int(i), dt, estimate, p_meas, position, velocity, messages):
-                    landed.append(int(i))
+            for leg in np.flatnonzero(advanced).tolist():
+                if self._react_leg(leg, dt, estimate, p_meas, position, velocity, messages):
+                    landed.append(leg)
             if react:
                 holding = self._hold_reactive(window, dt, messages)
                 down = np.zeros(6, dtype=bool)

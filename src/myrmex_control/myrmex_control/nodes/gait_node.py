@@ -1,17 +1,21 @@
 """``gait_planner``: rclpy adapter over :class:`myrmex_control.gait.GaitPlanner`.
 
-Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10) and ``joint_states``
+Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10), ``joint_states``
 (sensor_msgs/JointState, sensor-data QoS, history 100; ``effort``, when every joint has
-one, gives the feet's loads, by which a lift-off knows the landing feet are down). Every
-tick (``rate`` Hz on the node clock, sim time under ``use_sim_time``; with
-``tick_source: joint_states``, on the first
-``joint_states`` sample at least ``1 / rate`` after the last tick, at that sample's stamp,
-so that a simulator in lockstep whose sim time advances in bursts gets every tick)
+one, gives the feet's loads) and ``joint_commands`` (sensor_msgs/JointState, reliable depth
+10, all 18 joints: the servos' reference for the contact estimator's ``tracking`` source).
+Every tick (``rate`` Hz on the node clock, sim time under ``use_sim_time``; with
+``tick_source: joint_states``, on the first ``joint_states`` sample at least ``1 / rate``
+after the last tick, at that sample's stamp, so that a simulator in lockstep whose sim time advances in bursts gets every tick)
 publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
 only, position rad and velocity rad/s; empty when all six legs stand) and
-``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``), both stamped
-with the tick time; ``/diagnostics`` every ``diagnostics_period``. What the posture
-controller does with them is in :mod:`myrmex_control.gait`.
+``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``) and
+``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg1_foot`` .. ``leg6_foot``,
+``position`` the contact state code of :class:`myrmex_control.contact.FootContact`: -1
+unknown, 0 air, 1 contact, 2 slip; ``effort`` the estimated vertical ground reaction, N, NaN
+where unknown), all stamped with the tick time; ``/diagnostics`` every
+``diagnostics_period``. What the posture controller does with them is in
+:mod:`myrmex_control.gait`.
 
 The clock is read once per tick; ``cmd_vel`` carries no stamp, so its receive time on the
 node clock is its age. Non-finite commands are refused (the previous command then ages out).
@@ -32,8 +36,9 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from myrmex_control.contact import FootContact
 from myrmex_control.errors import GaitError
-from myrmex_control.gait import GaitPlanner, VelocityCommand
+from myrmex_control.gait import GaitPlanner, ServoCommand, VelocityCommand
 from myrmex_control.gait_params import TABLE, config_from_params
 from myrmex_ros_util.params import ParameterConfigError
 from myrmex_ros_util.spinning import run_node
@@ -58,12 +63,18 @@ class GaitPlannerNode(Node):
         self._q = np.full((6, 3), math.nan)
         self._effort = np.full((6, 3), math.nan)
         self._q_rx_ns: int | None = None
+        self._command: ServoCommand | None = None
+        self._command_rx_ns: int | None = None
+        self._commands_refused = 0
         self._rejected = 0
         self._ticks = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_swing = self.create_publisher(JointState, 'gait/swing_targets', reliable)
         self._pub_twist = self.create_publisher(TwistStamped, 'gait/body_twist', reliable)
+        self._pub_contacts = self.create_publisher(JointState, 'gait/foot_contacts', reliable)
+        self.create_subscription(JointState, 'joint_commands', self._on_joint_commands,
+                                 reliable)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, reliable)
         # A deep queue: in lockstep the samples come in bursts, and each may start a tick.
@@ -109,6 +120,25 @@ class GaitPlannerNode(Node):
                     stamp.nanoseconds - last >= self._period_ns:
                 self._tick(stamp)
 
+    def _on_joint_commands(self, msg: JointState) -> None:
+        q = np.full((6, 3), math.nan)
+        speed = np.zeros((6, 3))
+        velocities = msg.velocity if len(msg.velocity) == len(msg.name) else ()
+        for k, (name, pos) in enumerate(zip(msg.name, msg.position, strict=False)):
+            index = _JOINT_INDEX.get(name)
+            if index is not None:
+                q[index] = pos
+                speed[index] = abs(velocities[k]) if velocities else 0.0
+        if not np.all(np.isfinite(q)) or not np.all(np.isfinite(speed)):
+            self._commands_refused += 1
+            self.get_logger().warning('joint_commands without all 18 finite joint positions: '
+                                      'not a reference for contact tracking',
+                                      throttle_duration_sec=2.0)
+            return
+        stamp = Time.from_msg(msg.header.stamp, clock_type=self.get_clock().clock_type)
+        self._command = ServoCommand(stamp.nanoseconds * 1e-9, q, speed)
+        self._command_rx_ns = self.get_clock().now().nanoseconds
+
     def _on_timer(self) -> None:
         self._tick(self.get_clock().now())
 
@@ -119,7 +149,12 @@ class GaitPlannerNode(Node):
         timeout_ns = float(self._params['joint_states_timeout']) * 1e9
         if self._q_rx_ns is not None and now.nanoseconds - self._q_rx_ns <= timeout_ns:
             q, effort = self._q.copy(), self._effort.copy()
-        swing, twist = self._planner.step(t, self._cmd, q, effort)
+        command = None
+        cmd_timeout_ns = float(self._params['joint_commands_timeout']) * 1e9
+        if self._command_rx_ns is not None and \
+                now.nanoseconds - self._command_rx_ns <= cmd_timeout_ns:
+            command = self._command
+        swing, twist = self._planner.step(t, self._cmd, q, effort, command)
         self._ticks += 1
         stamp = now.to_msg()
         targets = JointState()
@@ -134,6 +169,13 @@ class GaitPlannerNode(Node):
         out.twist.linear.x, out.twist.linear.y = float(twist.linear[0]), float(twist.linear[1])
         out.twist.angular.z = float(twist.angular[2])
         self._pub_twist.publish(out)
+        estimate = self._planner.contacts
+        contacts = JointState()
+        contacts.header.stamp = stamp
+        contacts.name = [f'leg{i + 1}_foot' for i in range(6)]
+        contacts.position = [float(c) for c in estimate.state]
+        contacts.effort = [float(f) for f in estimate.force]
+        self._pub_contacts.publish(contacts)
         for message in self._planner.status.messages:
             self.get_logger().warning(message, throttle_duration_sec=2.0)
 
@@ -141,9 +183,12 @@ class GaitPlannerNode(Node):
         now = self.get_clock().now()
         st = self._planner.status
         level, message = DiagnosticStatus.OK, st.mode.value
-        if st.messages or self._rejected:
+        estimate = self._planner.contacts
+        if st.messages or self._rejected or st.no_ground:
             level = DiagnosticStatus.WARN
-            message = '; '.join(st.messages) or f'{self._rejected} cmd_vel refused'
+            message = '; '.join(st.messages) or (
+                f'no ground under {", ".join(f"leg{i + 1}" for i in st.no_ground)}'
+                if st.no_ground else f'{self._rejected} cmd_vel refused')
         status = DiagnosticStatus(level=level, name='gait_planner', hardware_id='myrmex',
                                   message=message)
         status.values = [
@@ -159,6 +204,16 @@ class GaitPlannerNode(Node):
             KeyValue(key='ticks', value=str(self._ticks)),
             KeyValue(key='liftoff_waits', value=str(self._planner.liftoff_waits)),
             KeyValue(key='liftoff_wait_timeouts', value=str(self._planner.liftoff_timeouts)),
+            KeyValue(key='swing_mode', value=self._planner.active_config.swing_mode),
+            KeyValue(key='contact_source', value=self._planner.active_config.contact.source),
+            KeyValue(key='foot_contacts', value=' '.join(
+                FootContact(int(c)).name.lower() for c in estimate.state)),
+            KeyValue(key='contact_sources', value=' '.join(s or '-' for s in estimate.source)),
+            KeyValue(key='no_ground_legs', value=''.join(str(i + 1) for i in st.no_ground)),
+            KeyValue(key='no_ground_events', value=str(self._planner.no_ground_events)),
+            KeyValue(key='joint_commands', value='none' if self._command_rx_ns is None
+                     else 'ok'),
+            KeyValue(key='joint_commands_refused', value=str(self._commands_refused)),
         ]
         self._pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
                                                status=[status]))
