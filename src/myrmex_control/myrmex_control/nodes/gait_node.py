@@ -6,8 +6,8 @@ one, gives the feet's loads) and ``joint_commands`` (sensor_msgs/JointState, rel
 10, all 18 joints: the servos' reference for the contact estimator's ``tracking`` source).
 Every tick (``rate`` Hz on the node clock, sim time under ``use_sim_time``; with
 ``tick_source: joint_states``, on the first ``joint_states`` sample at least ``1 / rate``
-after the last tick, at that sample's stamp, so that a simulator in lockstep whose sim time advances in bursts gets every tick)
-publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
+after the last tick, at that sample's stamp, so that a simulator in lockstep whose sim time
+advances in bursts gets every tick) publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
 only, position rad and velocity rad/s; empty when all six legs stand) and
 ``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``) and
 ``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg1_foot`` .. ``leg6_foot``,
