@@ -4,18 +4,22 @@ Subscribes ``cmd_vel`` (geometry_msgs/Twist, reliable depth 10), ``joint_states`
 (sensor_msgs/JointState, sensor-data QoS, history 100; ``effort``, when every joint has
 one, gives the feet's loads) and ``joint_commands`` (sensor_msgs/JointState, reliable depth
 10, all 18 joints: the servos' reference for the contact estimator's ``tracking`` source).
+
 Every tick (``rate`` Hz on the node clock, sim time under ``use_sim_time``; with
 ``tick_source: joint_states``, on the first ``joint_states`` sample at least ``1 / rate``
 after the last tick, at that sample's stamp, so that a simulator in lockstep whose sim time
-advances in bursts gets every tick) publishes ``gait/swing_targets`` (sensor_msgs/JointState: the joints of the legs in swing
-only, position rad and velocity rad/s; empty when all six legs stand) and
-``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``) and
-``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg1_foot`` .. ``leg6_foot``,
-``position`` the contact state code of :class:`myrmex_control.contact.FootContact`: -1
-unknown, 0 air, 1 contact, 2 slip; ``effort`` the estimated vertical ground reaction, N, NaN
-where unknown), all stamped with the tick time; ``/diagnostics`` every
-``diagnostics_period``. What the posture controller does with them is in
-:mod:`myrmex_control.gait`.
+advances in bursts gets every tick) it publishes, stamped with the tick time:
+
+* ``gait/swing_targets`` (sensor_msgs/JointState): the joints of the legs in swing only,
+  position rad and velocity rad/s; empty when all six legs stand;
+* ``gait/body_twist`` (geometry_msgs/TwistStamped in ``base_link``);
+* ``gait/foot_contacts`` (sensor_msgs/JointState): names ``leg1_foot`` .. ``leg6_foot``,
+  ``position`` the contact state code of :class:`myrmex_control.contact.FootContact` (-1
+  unknown, 0 air, 1 contact, 2 slip), ``effort`` the estimated vertical ground reaction, N
+  (NaN where unknown).
+
+``/diagnostics`` every ``diagnostics_period``. What the posture controller does with the
+first two is in :mod:`myrmex_control.gait`.
 
 The clock is read once per tick; ``cmd_vel`` carries no stamp, so its receive time on the
 node clock is its age. Non-finite commands are refused (the previous command then ages out).
