@@ -190,26 +190,35 @@ def tracking_effort(q_measured: ArrayLike, q_setpoint: ArrayLike, stiffness: flo
     return np.asarray(stiffness * e)
 
 
-def slip_distances(p_prev: ArrayLike, p_now: ArrayLike, grounded: ArrayLike) -> FloatArray:
-    """How much each grounded foot moved against the other grounded feet, m, ``(6,)``.
+def _rigid_fit(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least-squares rotation R and translation t with ``b ~ a R^T + t`` (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    U, _, Vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(Vt.T @ U.T))
+    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    return R, cb - ca @ R.T
 
-    For each foot ``i`` on the ground in both samples (``grounded``), the median over the
-    other such feet ``j`` of ``| |p_i - p_j|_now - |p_i - p_j|_prev |``: the body's own
-    motion cancels. NaN for feet not grounded or with fewer than two others grounded.
+
+def slip_distances(p_prev: ArrayLike, p_now: ArrayLike, grounded: ArrayLike) -> FloatArray:
+    """How far each grounded foot moved against the other grounded feet, m, ``(6,)``.
+
+    Feet on rigid ground move in ``base_link`` only by the body's own rigid motion. For each
+    foot ``i`` on the ground in both samples (``grounded``), the rigid motion that best maps
+    the *other* grounded feet from ``p_prev`` to ``p_now`` is fitted (least squares), and
+    the distance of foot ``i`` from where that motion puts it is its slip: one sliding foot
+    does not make the others slip. NaN for feet not grounded or with fewer than three others.
     """
     a = np.asarray(p_prev, dtype=float)
     b = np.asarray(p_now, dtype=float)
     g = np.asarray(grounded, dtype=bool) & np.all(np.isfinite(a), axis=1) & \
         np.all(np.isfinite(b), axis=1)
-    d_prev = np.linalg.norm(a[:, None, :] - a[None, :, :], axis=-1)
-    d_now = np.linalg.norm(b[:, None, :] - b[None, :, :], axis=-1)
-    change = np.abs(d_now - d_prev)
     out = np.full(len(a), math.nan)
     for i in np.flatnonzero(g):
         others = g.copy()
         others[i] = False
-        if others.sum() >= 2:
-            out[i] = float(np.median(change[i, others]))
+        if others.sum() >= 3:
+            R, t = _rigid_fit(a[others], b[others])
+            out[i] = float(np.linalg.norm(a[i] @ R.T + t - b[i]))
     return out
 
 

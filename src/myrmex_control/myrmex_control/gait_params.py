@@ -73,12 +73,13 @@ TABLE = ParamTable([
               'curve, landing when the swing time is over) or reactive (where the foot meets '
               'the ground: stops early, searches down late, lifts higher when blocked)',
               choices=SWING_MODES),
-    ParamSpec('search_depth', 0.05, 'reactive: a swing foot that has not touched at its '
+    ParamSpec('search_depth', 0.06, 'reactive: a swing foot that has not touched at its '
               'touchdown point searches down this far, then reports no ground (m)',
               (0.0, 0.1)),
     ParamSpec('search_speed', 0.1, 'reactive: descent speed of the search (m/s)', (0.005, 1.0)),
-    ParamSpec('search_lead', 0.002, 'reactive: the search target is at most this below the '
-              'measured foot (m)', (0.0005, 0.02)),
+    ParamSpec('search_lead', 0.008, 'reactive: the search target is at most this below the '
+              'measured foot (m); at the touchdown point 2 mm, growing with the depth searched',
+              (0.002, 0.03)),
     ParamSpec('retry_lift', 0.025, 'reactive: a foot blocked on its way forward lifts this far '
               'above where it was blocked and retries (m)', (0.0, 0.08)),
     ParamSpec('max_retries', 2, 'reactive: retries of a blocked swing before the foot stays '

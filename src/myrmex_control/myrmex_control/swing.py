@@ -11,7 +11,7 @@ estimator (:mod:`myrmex_control.contact`)::
     RETRY    --lifted retry_lift above where it was blocked----------------> TRANSFER (new
                                                                      curve, higher, to AEP)
     SEARCH   --contact----------------------------------------------------> LANDED
-    SEARCH   --search_depth below the AEP without contact-----------------> NO_GROUND
+    SEARCH   --the foot search_depth below the AEP without contact--------> NO_GROUND
 
 TRANSFER follows the paper's curve (:class:`myrmex_control.trajectory.SwingCurve`) from PEP
 to AEP over the swing time; contact counts only once the foot has been seen in the air in
@@ -63,19 +63,23 @@ class SwingSettings:
         retry_lift: a blocked foot lifts this far above where it was blocked, m.
         retry_back: and moves this far back, away from the obstacle, m.
         max_retries: retries of a swing before a blocked foot is taken as landed there.
-        search_lead: the search target is never more than this below the measured foot, m
+        search_lead: the search target is never more than ``search_lead_start`` plus the
+            depth the foot has gone below the AEP below the measured foot, and never more than this, m
             (servos that lag their commands do not drive a foot into the ground it has
-            reached before its contact is seen).
+            reached before its contact is seen; near the AEP, where flat ground is, the
+            lead is smallest).
+        search_lead_start: the lead at the AEP, m.
         turn: swing progress (0..1) from which the curve descends: contact before it is a
             block, after it a touchdown.
     """
 
-    search_depth: float = 0.05
+    search_depth: float = 0.06
     search_speed: float = 0.1
     retry_lift: float = 0.025
     retry_back: float = 0.005
     max_retries: int = 2
-    search_lead: float = 0.002
+    search_lead: float = 0.008
+    search_lead_start: float = 0.002
     turn: float = 0.5
 
 
@@ -187,11 +191,16 @@ def advance(s: SwingState, dt: float, contact: bool | None, foot_measured: Float
         return replace(s, phase=SwingPhase.LANDED, foot=foot.copy(), velocity=np.zeros(3))
     z = float(s.foot[2]) - cfg.search_speed * dt
     if foot_measured is not None and np.all(np.isfinite(foot_measured)):
-        z = min(float(s.foot[2]), max(z, float(foot[2]) - cfg.search_lead))
+        depth = float(s.aep[2]) - float(foot[2])  # how far the foot itself has gone
+        lead = min(cfg.search_lead, cfg.search_lead_start + max(depth, 0.0))
+        z = min(float(s.foot[2]), max(z, float(foot[2]) - lead))
     bottom = float(s.aep[2]) - cfg.search_depth
     if z <= bottom:
-        return replace(s, phase=SwingPhase.NO_GROUND, foot=np.array([*s.foot[:2], bottom]),
-                       velocity=np.zeros(3))
+        # Nothing found once the foot itself is down there (not stopped above it by a
+        # ground whose contact is still being confirmed).
+        reached = foot_measured is None or float(foot[2]) <= bottom + 0.5 * cfg.search_lead
+        return replace(s, phase=SwingPhase.NO_GROUND if reached else SwingPhase.SEARCH,
+                       foot=np.array([*s.foot[:2], bottom]), velocity=np.zeros(3))
     return replace(s, foot=np.array([*s.foot[:2], z]),
                    velocity=np.array([0.0, 0.0, -cfg.search_speed]))
 

@@ -40,7 +40,7 @@ from myrmex_bringup.graph import parse_override
 from myrmex_control import fusion_params, gait_params, posture_params
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter
-from myrmex_control.gait import GaitConfig, GaitPlanner, VelocityCommand
+from myrmex_control.gait import GaitConfig, GaitPlanner, ServoCommand, VelocityCommand
 from myrmex_control.posture import (
     BodyTwist,
     ImuAttitude,
@@ -178,6 +178,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
         twist: BodyTwist | None = None
         mag: NDArray[np.float64] | None = None
         mag_t = -math.inf
+        servo: ServoCommand | None = None  # the last joint command, for contact tracking
         for k in range(round((run.settle + duration) * rate)):
             t = sim.t
             if sim.due('joint_state_rate'):
@@ -211,7 +212,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
                 targets, tw = planner.step(t, VelocityCommand(t, vx, vy, wz),
                                            None if js is None else js.q,
-                                           effort)
+                                           effort, servo)
                 swing = SwingTargets(t, dict(zip(targets.joint_names(), targets.positions(),
                                                  strict=True)))
                 twist = BodyTwist(t, tw.linear.copy(), tw.angular.copy())
@@ -221,6 +222,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 if cmd.q is not None:
                     sim.command(JOINT_NAMES, cmd.q.reshape(-1).tolist(),
                                 np.abs(cmd.qdot).reshape(-1).tolist())
+                    servo = ServoCommand(t, cmd.q.copy(), np.abs(cmd.qdot))
                     rec.add('cmd', t, cmd.q.reshape(-1))
                     rec.add('attitude_error', t, [cmd.roll_error, cmd.pitch_error])
             sim.step()
