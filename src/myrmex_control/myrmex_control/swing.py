@@ -63,9 +63,9 @@ class SwingSettings:
         retry_lift: a blocked foot lifts this far above where it was blocked, m.
         retry_back: and moves this far back, away from the obstacle, m.
         max_retries: retries of a swing before a blocked foot is taken as landed there.
-        search_lead: the search target is never more than ``search_lead_start`` plus the
-            depth the foot has gone below the AEP below the measured foot, and never more than this, m
-            (servos that lag their commands do not drive a foot into the ground it has
+        search_lead: the search target is never further below the measured foot than
+            ``search_lead_start`` plus the depth the foot has gone below the AEP, and never
+            more than this, m (servos that lag their commands do not drive a foot into the ground it has
             reached before its contact is seen; near the AEP, where flat ground is, the
             lead is smallest).
         search_lead_start: the lead at the AEP, m.
