@@ -65,9 +65,9 @@ class SwingSettings:
         max_retries: retries of a swing before a blocked foot is taken as landed there.
         search_lead: the search target is never further below the measured foot than
             ``search_lead_start`` plus the depth the foot has gone below the AEP, and never
-            more than this, m (servos that lag their commands do not drive a foot into the ground it has
-            reached before its contact is seen; near the AEP, where flat ground is, the
-            lead is smallest).
+            more than this, m: servos that lag their commands do not drive a foot into the
+            ground it has reached before its contact is seen, and near the AEP, where flat
+            ground is, the lead is smallest.
         search_lead_start: the lead at the AEP, m.
         turn: swing progress (0..1) from which the curve descends: contact before it is a
             block, after it a touchdown.
