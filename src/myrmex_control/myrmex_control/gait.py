@@ -386,12 +386,17 @@ class GaitPlanner:
                 # half a stride, so their first PEP is the steady-state one.
                 accel = min(accel, math.hypot(expected[0], expected[1]) / t_sp)
                 yaw_accel = min(yaw_accel, abs(float(expected[2])) / t_sp)
-            dv = expected[:2] - self._twist[:2]
+            goal = expected
+            if cfg.swing_mode == 'reactive' and self._held > cfg.liftoff_wait:
+                # A lift-off waiting longer than the paper mode would (a leg searching for
+                # the ground): the body stops, so that the stance legs are not stretched.
+                goal = np.zeros(3)
+            dv = goal[:2] - self._twist[:2]
             n = float(np.linalg.norm(dv))
             if n > accel * dt:
                 dv *= accel * dt / n
             self._twist[:2] += dv
-            dw = float(np.clip(expected[2] - self._twist[2], -yaw_accel * dt, yaw_accel * dt))
+            dw = float(np.clip(goal[2] - self._twist[2], -yaw_accel * dt, yaw_accel * dt))
             self._twist[2] += dw
         if self.mode is GaitMode.STANDING:
             self._twist[:] = 0.0
