@@ -128,8 +128,8 @@ def test_the_tracking_estimator_without_efforts_sees_touchdowns(monkeypatch):
     """Efforts ignored (``contact_source: tracking``): the force comes from the servos lagging
     their modelled set-points. Weaker than the efforts in this simulator, whose servo is a
     stiff velocity constraint (the lag grows with the load only through the solver's
-    softness, and the encoders read 0.1 degree steps): the median touchdown within 6 ticks,
-    60 % of them within 10."""
+    softness, and the encoders read 0.1 degree steps): the median touchdown within 4 ticks,
+    80 % of them within 15 (0.3 s)."""
     log, rec = _walk(monkeypatch, 6.0, {'contact_source': 'tracking'})
     assert set(np.unique(log['state'][10:])) <= {0, 1, 2}  # never unknown once commanded
     truth = _truth_at(rec, log['t'])
@@ -137,8 +137,8 @@ def test_the_tracking_estimator_without_efforts_sees_touchdowns(monkeypatch):
     down, _ = _events(on, air)
     td = _delays(down, log['state'], True)
     assert len(td) >= 6
-    assert np.median(td) <= 6, td
-    assert np.mean(np.array(td) <= 10) >= 0.6, td
+    assert np.median(td) <= 4, td
+    assert np.mean(np.array(td) <= 15) >= 0.8, td
 
 
 def _first_swing_of_leg1(log):
