@@ -18,8 +18,24 @@ gait_planner:
     touchdown_depth: 0.0             # m, AEP below its reference height
     touchdown_reference: lift_off      # lift_off | stance_plane
     liftoff_wait: 0.1                # s, longest wait of a lift-off for the landing feet
-    liftoff_load: 1.0                # N, a landing foot carrying this is down (efforts)
-    touchdown_tolerance: 0.0005      # m, without efforts: one this close above its AEP
+    touchdown_tolerance: 0.0005      # m, no contact estimate: one this close above its AEP
+    swing_mode: reactive             # reactive (ends at contact) | paper (predefined curve)
+    search_depth: 0.06               # m, a late foot searches this far below its AEP
+    search_speed: 0.1                # m/s
+    search_lead: 0.008               # m, search target at most this below the measured foot
+    retry_lift: 0.025                # m, a blocked foot lifts this far higher and retries
+    max_retries: 2
+    max_step_height: 0.06            # m, the step height grows with the terrain up to this
+    foothold_memory: 6               # footholds remembered for the step height
+    reactive_wait: 0.8               # s, longest a lift-off waits for a searching leg
+    contact_source: auto             # effort | tracking | auto (efforts where a leg has them)
+    contact_touchdown_force: 1.0     # N
+    contact_liftoff_force: 0.5       # N
+    contact_ticks: 2                 # estimates in a row for a touchdown or a lift-off
+    servo_stiffness: 100.0           # N m/rad, tracking source
+    servo_no_load_speed: 7.48        # rad/s, tracking source (HSR-5990TG at 7.4 V)
+    slip_distance: 0.002             # m per tick
+    joint_commands_timeout: 0.5      # s
     touchdown_window: 0.005          # m, one further than this from its AEP is not waited for
     lead_time: 0.0                   # s; the posture period removes the servo lag
     knots: 9
