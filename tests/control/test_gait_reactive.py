@@ -5,10 +5,10 @@ feet on the ground, so the contact estimator sees every touchdown."""
 from __future__ import annotations
 
 import numpy as np
+from test_gait import GROUND_Z, Plant
 
 from myrmex_control.gait import GaitConfig, GaitPlanner
 from myrmex_kinematics import load_model
-from test_gait import GROUND_Z, Plant
 
 MODEL = load_model()
 
