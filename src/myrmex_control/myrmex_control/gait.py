@@ -1,5 +1,12 @@
 """Gait and leg-trajectory planner: ``cmd_vel`` -> swing-leg joint targets + body twist.
 
+The planner (:class:`GaitPlanner`) composes the phase windows of the patterns
+(:mod:`myrmex_control.gait_pattern`), the contact estimate of every foot
+(:mod:`myrmex_control.contact`, fed once per step), the swing (the paper's joint polynomial,
+or the reactive state machine of :mod:`myrmex_control.swing`, ``swing_mode``) and the
+geometry of footholds (:mod:`myrmex_control.gait_geometry`); settings and messages are in
+:mod:`myrmex_control.gait_types`.
+
 Frames and units: REP-103 ``base_link`` (x forward, y left, z up), metres, radians, seconds.
 Leg arrays are ``(6, 3)`` in leg order 1..6 (1-3 right front/middle/rear, 4-6 left), joint
 columns ``[thigh, femur, tibia]``. Time ``t`` is passed in (the node's clock, sim time in
@@ -43,13 +50,19 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
    that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
    leg stays in stance (more support is always safe) and the failure is reported.
-   A lift-off waits for the landing: when legs would lift in the tick in which the legs in
-   the air land (the tripod at duty factor 1/2), the phase is held while a landing foot is
-   not down yet. A foot is down when it carries ``liftoff_load`` (its vertical ground
-   reaction from the joint efforts, :func:`myrmex_kinematics.foot_forces`) or, where the
-   efforts are not known, when it is measured within ``touchdown_tolerance`` above its AEP
-   (FK of ``measured_q``), in this tick and the last (a foot that bounces as it lands is
-   waited for). A landing leg whose foot is down lands at once; the others keep their
+   ``swing_mode: reactive`` (default): the swing is :mod:`myrmex_control.swing`'s state
+   machine on that curve, solved by the IK every tick, on its own clock: it ends at
+   contact (early or after searching down), retries when blocked, and a leg that finds no
+   ground stays up and is reported (:attr:`GaitStatus.no_ground`); no leg lifts while a
+   neighbour is in the air, and a lift-off waits up to ``reactive_wait`` for a leg whose
+   window has closed (past ``liftoff_wait`` the body stops meanwhile).
+   ``swing_mode: paper``: a lift-off waits for the landing: when legs would lift in the tick
+   in which the legs in the air land (the tripod at duty factor 1/2), the phase is held
+   while a landing foot is not down yet. A foot is down when the contact estimator has it
+   on the ground (``contact_touchdown_force`` in ``contact_ticks`` estimates in a row: a
+   foot that bounces as it lands is waited for) or, where the estimator knows nothing,
+   when it is measured within ``touchdown_tolerance`` above its AEP (FK of
+   ``measured_q``) in this tick and the last. A landing leg whose foot is down lands at once; the others keep their
    targets, the AEP carried back by the twist, as after any touchdown. A foot further than
    ``touchdown_window`` from its AEP is not about to land (a hole under it, or moved by the
    posture corrections) and is not waited for. The wait ends when every landing foot is
