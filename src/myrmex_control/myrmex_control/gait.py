@@ -62,8 +62,9 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    on the ground (``contact_touchdown_force`` in ``contact_ticks`` estimates in a row: a
    foot that bounces as it lands is waited for) or, where the estimator knows nothing,
    when it is measured within ``touchdown_tolerance`` above its AEP (FK of
-   ``measured_q``) in this tick and the last. A landing leg whose foot is down lands at once; the others keep their
-   targets, the AEP carried back by the twist, as after any touchdown. A foot further than
+   ``measured_q``) in this tick and the last. A landing leg whose foot is down lands at
+   once; the others keep their targets, the AEP carried back by the twist, as after any
+   touchdown. A foot further than
    ``touchdown_window`` from its AEP is not about to land (a hole under it, or moved by the
    posture corrections) and is not waited for. The wait ends when every landing foot is
    down or not waited for, when those that have not touched yet came down less than
