@@ -28,6 +28,7 @@ gait_planner:
     max_step_height: 0.06            # m, the step height grows with the terrain up to this
     foothold_memory: 6               # footholds remembered for the step height
     reactive_wait: 0.8               # s, longest a lift-off waits for a searching leg
+    swing_on_tracking: false         # reactive swings also from the tracking estimate
     contact_source: auto             # effort | tracking | auto (efforts where a leg has them)
     contact_touchdown_force: 1.0     # N
     contact_liftoff_force: 0.5       # N

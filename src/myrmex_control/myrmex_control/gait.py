@@ -224,6 +224,7 @@ class GaitPlanner:
         self.liftoff_timeouts = 0
         self._p_pred = self.neutral.copy()
         self._q_last: FloatArray | None = None
+        self._reacting = False  # this tick's swings are reactive
         #: The contact estimator, fed once per step; its last estimate is :attr:`contacts`.
         self.estimator = ContactEstimator(model, self.config.contact)
         self._command_stamp: float | None = None
@@ -401,7 +402,7 @@ class GaitPlanner:
                 accel = min(accel, math.hypot(expected[0], expected[1]) / t_sp)
                 yaw_accel = min(yaw_accel, abs(float(expected[2])) / t_sp)
             goal = expected
-            if cfg.swing_mode == 'reactive' and self._held > cfg.liftoff_wait:
+            if self.status.swing_mode == 'reactive' and self._held > cfg.liftoff_wait:
                 # A lift-off waiting longer than the paper mode would (a leg searching for
                 # the ground): the body stops, so that the stance legs are not stretched.
                 goal = np.zeros(3)
@@ -431,10 +432,9 @@ class GaitPlanner:
             phase = (self.phase + dt / cfg.cycle_time) % 1.0
             window, taus = leg_windows(cfg.gait, cfg.duty_factor, phase)
             p_meas = self._measured_feet(q_meas)
-            react = cfg.swing_mode == 'reactive'
+            react = self._reacting = self._reacts(estimate)
             # Reactive swings run on their own clock, whatever the phase does.
-            advanced = np.array([react and isinstance(sw, reactive.SwingState)
-                                 for sw in self._swings])
+            advanced = np.array([isinstance(sw, reactive.SwingState) for sw in self._swings])
             for leg in np.flatnonzero(advanced).tolist():
                 if self._react_leg(leg, dt, estimate, p_meas, position, velocity, messages):
                     landed.append(leg)
@@ -514,7 +514,9 @@ class GaitPlanner:
         self.status = GaitStatus(mode=self.mode, phase=self.phase, swing=mask,
                                  lifted=tuple(lifted), landed=tuple(landed), limited=limited,
                                  stale_command=stale, liftoff_held=self._held,
-                                 messages=tuple(messages), no_ground=tuple(
+                                 messages=tuple(messages), swing_mode=(
+                                     'reactive' if self._reacts(estimate) else 'paper'),
+                                 no_ground=tuple(
                                      i for i, sw in enumerate(self._swings)
                                      if isinstance(sw, reactive.SwingState)
                                      and sw.phase is reactive.SwingPhase.NO_GROUND))
@@ -556,8 +558,9 @@ class GaitPlanner:
         ``position`` / ``velocity`` while it is in the air; returns whether it landed."""
         sw = self._swings[leg]
         assert isinstance(sw, reactive.SwingState)
+        allowed = ('effort', 'tracking') if self._active.swing_on_tracking else ('effort',)
         contact = (None if estimate.state[leg] == int(FootContact.UNKNOWN)
-                   else bool(estimate.on_ground[leg]))
+                   or estimate.source[leg] not in allowed else bool(estimate.on_ground[leg]))
         foot = None if p_meas is None else p_meas[leg]
         before = sw.phase
         sw = reactive.advance(sw, dt, contact, foot, self._active.swing)
@@ -585,6 +588,16 @@ class GaitPlanner:
             q = self._q_last[leg] if self._q_last is not None else self.model.q_stand[leg]
             position[leg], velocity[leg] = q, np.zeros(3)
         return False
+
+    def _reacts(self, estimate: ContactEstimate) -> bool:
+        """Whether new swings are reactive: ``swing_mode`` reactive and every foot's contact
+        estimate from a source swings may end on (the efforts; the tracking error too with
+        ``swing_on_tracking``); otherwise the paper's swing and lift-off wait."""
+        cfg = self._active
+        if cfg.swing_mode != 'reactive':
+            return False
+        allowed = ('effort', 'tracking') if cfg.swing_on_tracking else ('effort',)
+        return all(source in allowed for source in estimate.source)
 
     def _hold_reactive(self, window: BoolArray, dt: float, messages: list[str]) -> bool:
         """Reactive mode: whether the phase must stay where it is because legs would lift
@@ -676,7 +689,7 @@ class GaitPlanner:
     def _may_lift(self, leg: int, wait: bool = False) -> bool:
         """Whether ``leg`` may lift now; in ``reactive`` mode not while a neighbour is in
         the air (unless ``wait``: the lift-off is only being weighed)."""
-        if (not wait and self._active.swing_mode == 'reactive'
+        if (not wait and self._reacting
                 and any(self._swings[j] is not None for j in neighbours(leg))):
             return False
         if self.mode is GaitMode.WALKING:

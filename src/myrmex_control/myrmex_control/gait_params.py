@@ -91,6 +91,9 @@ TABLE = ParamTable([
     ParamSpec('reactive_wait', 0.8, 'reactive: longest a lift-off waits for a leg still '
               'searching for the ground (s); then the legs whose neighbours stand lift',
               (0.0, 5.0)),
+    ParamSpec('swing_on_tracking', False, 'reactive: let a contact estimate from the tracking '
+              'error end swings; off: swings are reactive only while every foot has efforts, '
+              "and the paper's swing otherwise"),
     ParamSpec('contact_source', 'auto', 'contact estimate from: effort (joint_states '
               'efforts), tracking (the servos lagging their joint_commands) or auto (efforts '
               'where a leg has them)', choices=CONTACT_SOURCES),
@@ -167,4 +170,5 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         max_step_height=float(values['max_step_height']),
         foothold_memory=int(values['foothold_memory']),
         reactive_wait=float(values['reactive_wait']),
+        swing_on_tracking=bool(values['swing_on_tracking']),
     )

@@ -95,6 +95,9 @@ class GaitConfig:
         foothold_memory: footholds remembered for the step height.
         reactive_wait: in ``reactive`` mode, the longest a lift-off waits for a landing leg
             that is still searching, s.
+        swing_on_tracking: in ``reactive`` mode, let an estimate from the tracking error end
+            swings; off, the swings are reactive only while every foot's estimate comes
+            from the efforts (the paper's swing otherwise).
     """
 
     gait: str = 'tripod'
@@ -125,6 +128,7 @@ class GaitConfig:
     max_step_height: float = 0.06
     foothold_memory: int = 6
     reactive_wait: float = 0.8
+    swing_on_tracking: bool = False
 
     def __post_init__(self) -> None:
         errors = []
@@ -250,6 +254,8 @@ class GaitStatus:
         messages: human-readable problems of this step (shortened or skipped swings).
         no_ground: legs in the air that searched down to ``search_depth`` and found no
             ground (reactive mode).
+        swing_mode: the swing new swings get: ``reactive`` only with ``swing_mode``
+            reactive and a contact estimate swings may end on (see ``swing_on_tracking``).
     """
 
     mode: GaitMode = GaitMode.STANDING
@@ -262,5 +268,6 @@ class GaitStatus:
     liftoff_held: float = 0.0
     messages: tuple[str, ...] = ()
     no_ground: tuple[int, ...] = ()
+    swing_mode: str = 'paper'
 
 

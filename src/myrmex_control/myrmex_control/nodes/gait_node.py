@@ -209,6 +209,7 @@ class GaitPlannerNode(Node):
             KeyValue(key='liftoff_waits', value=str(self._planner.liftoff_waits)),
             KeyValue(key='liftoff_wait_timeouts', value=str(self._planner.liftoff_timeouts)),
             KeyValue(key='swing_mode', value=self._planner.active_config.swing_mode),
+            KeyValue(key='swings_now', value=st.swing_mode),
             KeyValue(key='contact_source', value=self._planner.active_config.contact.source),
             KeyValue(key='foot_contacts', value=' '.join(
                 FootContact(int(c)).name.lower() for c in estimate.state)),
