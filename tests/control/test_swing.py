@@ -129,3 +129,21 @@ def test_the_step_height_grows_with_the_terrain_within_its_limits(base, steps):
     assert base <= h <= max(0.06, base)
     if steps:
         assert h == pytest.approx(min(base + max(abs(x) for x in steps), max(0.06, base)))
+
+
+def test_a_search_the_foot_cannot_follow_ends_as_no_ground():
+    """A foot that stays where it is (out of reach) while its search target goes down: the
+    search gives up SEARCH_SLACK after its depth at its speed instead of holding the gait."""
+    from myrmex_control.swing import SEARCH_SLACK
+
+    s = start(PEP, AEP, 0.03, T_SW)
+    while s.phase is SwingPhase.TRANSFER:
+        s = advance(s, DT, False, s.foot, CFG)
+    stuck = s.foot.copy()
+    n = 0
+    while s.phase is SwingPhase.SEARCH:
+        s = advance(s, DT, False, stuck, CFG)
+        n += 1
+    assert s.phase is SwingPhase.NO_GROUND
+    assert n * DT == pytest.approx(CFG.search_depth / CFG.search_speed + SEARCH_SLACK,
+                                   abs=2 * DT)

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from .trajectory import SwingCurve
 
 __all__ = [
+    'SEARCH_SLACK',
     'SwingPhase',
     'SwingSettings',
     'SwingState',
@@ -41,6 +42,10 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+#: A search that has not reached its depth this long after its depth at its speed gives up
+#: (the leg cannot get the foot there): s.
+SEARCH_SLACK = 0.3
 
 
 class SwingPhase(enum.Enum):
@@ -189,12 +194,18 @@ def advance(s: SwingState, dt: float, contact: bool | None, foot_measured: Float
     # SEARCH
     if touching:
         return replace(s, phase=SwingPhase.LANDED, foot=foot.copy(), velocity=np.zeros(3))
+    s = replace(s, elapsed=s.elapsed + dt)
     z = float(s.foot[2]) - cfg.search_speed * dt
     if foot_measured is not None and np.all(np.isfinite(foot_measured)):
         depth = float(s.aep[2]) - float(foot[2])  # how far the foot itself has gone
         lead = min(cfg.search_lead, cfg.search_lead_start + max(depth, 0.0))
         z = min(float(s.foot[2]), max(z, float(foot[2]) - lead))
     bottom = float(s.aep[2]) - cfg.search_depth
+    # A search that has taken SEARCH_SLACK longer than its depth at its speed ends: the foot
+    # cannot get down there (out of reach, or held by something the estimate misses).
+    overdue = s.elapsed - s.duration > cfg.search_depth / cfg.search_speed + SEARCH_SLACK
+    if overdue:
+        return replace(s, phase=SwingPhase.NO_GROUND, velocity=np.zeros(3))
     if z <= bottom:
         # Nothing found once the foot itself is down there (not stopped above it by a
         # ground whose contact is still being confirmed).
