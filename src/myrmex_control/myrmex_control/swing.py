@@ -12,6 +12,7 @@ estimator (:mod:`myrmex_control.contact`)::
                                                                      curve, higher, to AEP)
     SEARCH   --contact----------------------------------------------------> LANDED
     SEARCH   --the foot search_depth below the AEP without contact--------> NO_GROUND
+    SEARCH   --search_depth / search_speed + SEARCH_SLACK without contact--> NO_GROUND
 
 TRANSFER follows the paper's curve (:class:`myrmex_control.trajectory.SwingCurve`) from PEP
 to AEP over the swing time; contact counts only once the foot has been seen in the air in
