@@ -177,3 +177,17 @@ def test_a_swing_foot_searches_down_a_45_mm_drop(monkeypatch):
     assert not any(log['no_ground'][start:end + 1])
     # the other tripod did not lift before leg 1 was down
     assert not log['mask'][start:end, [1, 3, 5]].any()
+
+
+def test_the_robot_climbs_a_50_mm_step_from_flat_ground(monkeypatch):
+    """A 50 mm step 0.5 m ahead (the paper climbs obstacles up to 100 mm): the front feet
+    are blocked by the riser, lift higher and land on top; in 20 s the body is on the step
+    (it rises by the step's height) and has walked past its edge. The paper's swing stalls
+    against the riser (0.26 m in 30 s, the docs)."""
+    from myrmex_sim.terrain import Box
+
+    step = Box((1.0, 0.0, 0.025), (0.5, 0.6, 0.025))
+    _, rec = _walk(monkeypatch, 20.0, boxes=(step,))
+    _, gt = rec.series('gt')
+    assert gt[-1, 0] - gt[0, 0] > 0.6
+    assert gt[-1, 2] - gt[0, 2] == pytest.approx(0.05, abs=0.01)
