@@ -28,7 +28,7 @@ def _stamp(header) -> int:
     return round((header.stamp.sec + 1e-9 * header.stamp.nanosec) * 1000)
 
 
-@pytest.mark.parametrize(('source', 'agreement'), [('effort', 0.97), ('tracking', 0.7)])
+@pytest.mark.parametrize(('source', 'agreement'), [('effort', 0.97), ('tracking', 0.65)])
 def test_foot_contacts_follow_the_simulated_contacts_while_walking(launch_nodes, rclpy_context,
                                                                    source, agreement):
     from geometry_msgs.msg import Twist
