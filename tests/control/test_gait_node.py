@@ -142,6 +142,7 @@ def test_foot_contacts_are_published_every_tick_from_the_efforts(rclpy_context, 
     the estimate is unknown (-1, NaN)."""
     import numpy as np
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
 
     from myrmex_kinematics import jacobian
 
@@ -156,7 +157,8 @@ def test_foot_contacts_are_published_every_tick_from_the_efforts(rclpy_context, 
     pub = probe.create_publisher(JointState, 'joint_states', 10)
 
     def loaded() -> bool:
-        pub.publish(JointState(name=list(JOINT_NAMES), position=q,
+        pub.publish(JointState(header=Header(stamp=node.get_clock().now().to_msg()),
+                               name=list(JOINT_NAMES), position=q,
                                effort=[float(x) for x in tau.reshape(18)]))
         return bool(got) and list(got[-1].position) == [1.0] * 6
 
@@ -166,7 +168,8 @@ def test_foot_contacts_are_published_every_tick_from_the_efforts(rclpy_context, 
     np.testing.assert_allclose(msg.effort, 35.0 / 6, rtol=1e-6)
 
     def unknown() -> bool:
-        pub.publish(JointState(name=list(JOINT_NAMES), position=q))
+        pub.publish(JointState(header=Header(stamp=node.get_clock().now().to_msg()),
+                               name=list(JOINT_NAMES), position=q))
         return bool(got) and list(got[-1].position) == [-1.0] * 6
 
     assert rclpy_context.spin_until(unknown, timeout=10.0)
