@@ -48,8 +48,11 @@ bench: build
 	for b in bench/bench_*.py; do echo "== $$b"; $(ROSENV) python $$b || { rm -f $$MYRMEX_FIGURES; exit 1; }; done; \
 	$(ROSENV) python bench/figures.py $$MYRMEX_FIGURES; rm -f $$MYRMEX_FIGURES
 
+# EXPERIMENT=<name> (an experiment of 'experiments --list'; default all). The simulator's
+# scenarios are another vocabulary (myrmex_launch --list-scenarios), hence no SCENARIO=.
 experiments: build
-	$(ROSENV) experiments $(or $(SCENARIO),all)
+	@test -z "$(SCENARIO)" || { echo "make experiments takes EXPERIMENT=<name> (experiments --list), not SCENARIO="; exit 2; }
+	$(ROSENV) experiments $(or $(EXPERIMENT),all)
 
 lint: install
 	$(ROSENV) ruff check src tests bench

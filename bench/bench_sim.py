@@ -148,7 +148,9 @@ def bench_node(seconds: float, lockstep: bool) -> None:
     exe = REPO / 'ros2_ws' / 'install' / 'myrmex_sim' / 'lib' / 'myrmex_sim' / 'sim'
     with reserve_domain() as domain:
         env = node_env(domain)
-        args = [str(exe), '--ros-args', '-p', f'lockstep:={str(lockstep).lower()}',
+        # Free run (not paced to the wall clock): the benchmark measures the sim's top speed.
+        args = [str(exe), '--ros-args', '-p', 'real_time:=false',
+                '-p', f'lockstep:={str(lockstep).lower()}',
                 '-p', 'lockstep_period:=0.075', '-p', 'lockstep_timeout:=5.0']
         proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)

@@ -163,7 +163,7 @@ def check_experiments(words: list[str]) -> None:
     from myrmex_bringup.experiments import cli
 
     args = _parse_with(cli._parse, words)
-    if args is not None and not _is_placeholder(args.name):
+    if args is not None and args.name is not None and not _is_placeholder(args.name):
         assert args.name in experiment_names() | set(cli.COMMANDS), (
             f'{args.name!r}: no such experiment')
 

@@ -7,7 +7,6 @@
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -18,6 +17,8 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>myrmex_kinematics</exec_depend>
   <exec_depend>myrmex_ros_util</exec_depend>
   <exec_depend>myrmex_control</exec_depend>

@@ -27,6 +27,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         *_share('launch'),
+        *_share('config'),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -41,6 +42,7 @@ setup(
         'console_scripts': [
             'myrmex_launch = myrmex_bringup.launch_command:main',
             'experiments = myrmex_bringup.experiments.cli:main',
+            'teleop_keyboard = myrmex_bringup.nodes.teleop_keyboard:main',
         ],
     },
 )

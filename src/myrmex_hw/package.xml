@@ -7,7 +7,6 @@
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -23,7 +22,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-dynamixel-sdk-pip</test_depend>
+  <test_depend>dynamixel_sdk</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -7,7 +7,6 @@
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- optional: compiled fast path; the package falls back to numpy without it -->

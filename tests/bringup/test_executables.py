@@ -36,6 +36,8 @@ NODES = {
     'servo_bridge': {'protocol': 'mock'},
     'imu_driver': {'port': '/dev/null/no-such-port'},
 }
+# Needs a terminal: started on a pty by tests/bringup/test_teleop_keyboard.py.
+TERMINAL = {'teleop_keyboard'}
 
 
 def console_scripts() -> list[tuple[str, str]]:
@@ -51,7 +53,7 @@ def console_scripts() -> list[tuple[str, str]]:
 
 
 def test_every_executable_is_covered_here() -> None:
-    assert {name for _, name in console_scripts()} == set(COMMANDS) | set(NODES)
+    assert {name for _, name in console_scripts()} == set(COMMANDS) | set(NODES) | TERMINAL
 
 
 @pytest.mark.parametrize(('package', 'executable'), console_scripts())

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from myrmex_bringup.env import node_env
-from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph, parse_override
+from myrmex_bringup.graph import HARDWARE_CHOICES, build_graph, parse_override, scenario_names
+from myrmex_sim.scenarios import SCENARIOS
 
 
 def test_simulated_graph_is_the_sim_then_the_control_nodes() -> None:
@@ -44,11 +45,46 @@ def test_emulated_graph_starts_the_emulators_before_the_drivers_on_their_ports()
 
 
 def test_overrides_win_and_unknown_nodes_are_refused() -> None:
-    nodes = {n.name: n for n in build_graph('sim', scenario='terrain_a',
+    nodes = {n.name: n for n in build_graph('sim', scenario='table2_A',
                                             overrides={'sim': {'seed': 3}})}
-    assert nodes['sim'].parameters == {'scenario': 'terrain_a', 'seed': 3, 'use_sim_time': True}
+    assert nodes['sim'].parameters == {'scenario': 'table2_A', 'seed': 3, 'use_sim_time': True,
+                                       'lockstep': True, 'lockstep_period': 0.075}
     with pytest.raises(ValueError, match=r"overrides for nodes not in the 'real' graph: sim"):
         build_graph('real', overrides={'sim': {'seed': 3}})
+
+
+def test_the_scenario_is_checked_before_anything_starts_and_an_experiment_named() -> None:
+    assert scenario_names() == SCENARIOS
+    with pytest.raises(ValueError, match=r"'terrain_a' is an experiment \(run it with "
+                                         r"'experiments terrain_a'\), on scenario table2_A"):
+        build_graph('sim', scenario='terrain_a')
+    with pytest.raises(ValueError, match=r"unknown scenario 'platform': the scenarios are flat, "):
+        build_graph('sim', overrides={'sim': {'scenario': 'platform'}})
+
+
+def test_two_emulated_graphs_on_two_domains_never_share_a_link() -> None:
+    ports = [{n.name: n.ready_path for n in build_graph('emulated', 'r2', domain_id=d)}
+             for d in (7, 8)]
+    assert ports[0]['servo_emulator'] != ports[1]['servo_emulator']
+    assert ports[0]['imu_emulator'] != ports[1]['imu_emulator']
+    assert '-d7-r2' in str(ports[0]['servo_emulator'])
+    env_default = build_graph('emulated', 'r2')
+    assert f"-d{node_env()['ROS_DOMAIN_ID']}-" in str(env_default[0].ready_path)
+
+
+def test_the_simulated_robot_runs_in_lockstep_with_its_controller() -> None:
+    nodes = {n.name: n for n in build_graph('sim')}
+    assert nodes['sim'].parameters['lockstep'] is True
+    assert nodes['sim'].parameters['lockstep_period'] == 0.075
+    assert nodes['posture_controller'].parameters['wait_for_inputs'] == 0.5
+    assert nodes['gait_planner'].parameters['tick_source'] == 'joint_states'
+    fast = {n.name: n for n in build_graph('sim', overrides={
+        'posture_controller': {'period': 0.005}})}
+    assert fast['sim'].parameters['lockstep_period'] == 0.005
+    assert 'lockstep' not in build_graph('sim', control=False)[0].parameters
+    paced = {n.name: n for n in build_graph('sim', overrides={'sim': {'lockstep': False}})}
+    assert paced['sim'].parameters['lockstep'] is False
+    assert 'wait_for_inputs' not in paced['posture_controller'].parameters
 
 
 def test_unknown_hardware_is_refused() -> None:

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import contextlib
+import io
 import os
+from pathlib import Path
+import re
 import signal
 import subprocess
 import time
 
 import pytest
 
-from myrmex_bringup.env import find_executable, node_env
+from myrmex_bringup.env import find_executable, node_env, reserve_domain
 from myrmex_bringup.graph import build_graph
-from myrmex_bringup.launcher import NodeDiedError
+from myrmex_bringup.launcher import Launcher, NodeDiedError
 from support.sniffer import RtpsSniffer, is_rtps_frame
 
 pytestmark = pytest.mark.integration
@@ -102,11 +105,35 @@ def _children(pid: int) -> list[int]:
 
 
 def test_launcher_command_runs_for_a_duration_and_stops_cleanly(ros_domain: int) -> None:
-    result = _launch('--no-control', '--duration', '4', domain=ros_domain)
+    result = _launch('--no-control', '--duration', '10', domain=ros_domain)
     assert result.returncode == 0, result.stdout + result.stderr
     assert f'ROS_DOMAIN_ID={ros_domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST' in result.stdout
     assert '[sim   ]' in result.stdout
     assert 'stopped: sim code 0' in result.stdout
+    assert 'real time (x1 the wall clock)' in result.stdout
+
+
+def test_a_free_running_sim_says_so_at_start(ros_domain: int) -> None:
+    result = _launch('--no-control', '--duration', '10', 'sim:real_time:=false',
+                     domain=ros_domain)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'free run (as fast as the CPU allows, not paced to the wall clock' in result.stdout
+
+
+def test_scenarios_and_experiments_are_listed_and_checked_before_anything_starts(
+        ros_domain: int) -> None:
+    from myrmex_bringup.experiments.spec import EXPERIMENTS
+    from myrmex_sim.scenarios import SCENARIOS
+
+    listed = _launch('--list-scenarios', domain=ros_domain)
+    assert listed.returncode == 0
+    assert all(f'  {name} ' in listed.stdout for name in [*SCENARIOS, *EXPERIMENTS])
+    helped = _launch('--help', domain=ros_domain)
+    assert all(f'  {name} ' in helped.stdout for name in [*SCENARIOS, *EXPERIMENTS])
+    refused = _launch('--scenario', 'terrain_a', domain=ros_domain)
+    assert refused.returncode == 2
+    assert "'terrain_a' is an experiment (run it with 'experiments terrain_a')" in refused.stderr
+    assert 'started' not in refused.stdout
 
 
 def test_launcher_stops_the_graph_and_fails_when_a_node_rejects_its_parameters(
@@ -121,3 +148,61 @@ def test_launcher_refuses_overrides_for_nodes_outside_the_graph(ros_domain: int)
     result = _launch('--hardware', 'real', 'sim:seed:=1', domain=ros_domain)
     assert result.returncode == 2
     assert "parameter overrides for nodes not in the 'real' graph: sim" in result.stderr
+
+
+def _alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie waiting for its new parent counts as gone)."""
+    try:
+        with open(f'/proc/{pid}/stat') as stat:
+            return stat.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+# The nodes get SIGTERM from the kernel when the launcher dies and stop as on Ctrl-C: rclpy
+# shuts down in well under a second; 15 s leaves room for a loaded machine.
+ORPHAN_LIMIT = 15.0
+
+
+def test_no_node_outlives_a_sigkilled_launcher(ros_domain: int) -> None:
+    command = [str(find_executable('myrmex_bringup', 'myrmex_launch')), '--hardware',
+               'emulated', '--no-control']
+    launcher = subprocess.Popen(command, env=node_env(ros_domain), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    pids: dict[str, int] = {}
+    try:
+        assert launcher.stdout is not None
+        for line in launcher.stdout:
+            match = re.search(r'started (\w+) \(pid (\d+)\)', line)
+            if match:
+                pids[match[1]] = int(match[2])
+            if len(pids) == 4:
+                break
+        assert set(pids) == {'servo_emulator', 'imu_emulator', 'servo_bridge', 'imu_driver'}
+        time.sleep(1.0)
+        assert all(_alive(pid) for pid in pids.values())
+        launcher.kill()
+        launcher.wait()
+        deadline = time.monotonic() + ORPHAN_LIMIT
+        while any(_alive(pid) for pid in pids.values()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        survivors = {name: pid for name, pid in pids.items() if _alive(pid)}
+        assert not survivors, f'outlived the launcher by {ORPHAN_LIMIT} s: {survivors}'
+    finally:
+        for pid in [launcher.pid, *pids.values()]:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        launcher.wait()
+
+
+def test_two_emulated_graphs_of_one_user_on_two_domains_use_two_links(
+        ros_domain: int) -> None:
+    with reserve_domain() as other:
+        emulators = [[n for n in build_graph('emulated', 'r1', domain_id=d) if not n.ros]
+                     for d in (ros_domain, other)]
+        with Launcher(emulators[0], 'r1', ros_domain, output=io.StringIO()), \
+                Launcher(emulators[1], 'r1', other, output=io.StringIO()):
+            links = [[Path(n.ready_path or '') for n in graph] for graph in emulators]
+            targets = [os.readlink(link) for graph in links for link in graph]
+            assert all(link.exists() for graph in links for link in graph)
+            assert len(set(targets)) == 4, targets  # four ptys, none shared

@@ -94,7 +94,8 @@ def test_autostart_failure_exits_nonzero(ros_domain):
 
 def test_emulated_hardware_graph(rclpy_context, launch_nodes):
     """The lead's hardware:=emulated processes: emulators, then bridge and driver on ptys."""
-    nodes = graph.build_graph('emulated', '/hwtest', control=False)
+    nodes = graph.build_graph('emulated', '/hwtest', control=False,
+                              domain_id=rclpy_context.domain_id)
     probe = rclpy_context.node('probe', namespace='/hwtest')
     states: list[JointState] = []
     imu: list[Imu] = []

@@ -26,6 +26,7 @@ __all__ = [
     'node_env',
     'package_share',
     'reserve_domain',
+    'resolve_domain_id',
     'ros_library_path',
 ]
 
@@ -42,6 +43,15 @@ def ros_library_path(prefix: str | None = None) -> list[str]:
     if site.is_dir():
         folders += sorted(str(p.resolve()) for p in site.glob('ros_*.libs') if p.is_dir())
     return folders
+
+
+def resolve_domain_id(domain_id: int | None = None,
+                      base: Mapping[str, str] | None = None) -> int:
+    """``domain_id``, else ``$ROS_DOMAIN_ID`` of ``base`` (default ``os.environ``), else 42."""
+    if domain_id is not None:
+        return int(domain_id)
+    return int((os.environ if base is None else base).get('ROS_DOMAIN_ID')
+               or DEFAULT_DOMAIN_ID)
 
 
 def node_env(
@@ -64,10 +74,7 @@ def node_env(
     """
     env = dict(os.environ if base is None else base)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', DISCOVERY_RANGE)
-    if domain_id is not None:
-        env['ROS_DOMAIN_ID'] = str(int(domain_id))
-    else:
-        env.setdefault('ROS_DOMAIN_ID', str(DEFAULT_DOMAIN_ID))
+    env['ROS_DOMAIN_ID'] = str(resolve_domain_id(domain_id, env))
     current = [p for p in env.get('LD_LIBRARY_PATH', '').split(os.pathsep) if p]
     wanted = [p for p in ros_library_path() if p not in current]
     env['LD_LIBRARY_PATH'] = os.pathsep.join(wanted + current)

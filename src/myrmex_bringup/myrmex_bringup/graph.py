@@ -27,6 +27,8 @@ from pathlib import Path
 import tempfile
 from typing import Any
 
+from myrmex_bringup.env import resolve_domain_id
+
 __all__ = [
     'CONTROL_NODES',
     'FOXGLOVE_NODE',
@@ -34,6 +36,10 @@ __all__ = [
     'STATE_PUBLISHERS',
     'NodeLaunch',
     'build_graph',
+    'check_scenario',
+    'experiment_scenarios',
+    'scenario_names',
+    'device_dir',
     'parse_override',
 ]
 
@@ -94,12 +100,48 @@ def _robot_state_publisher() -> NodeLaunch:
                       'robot_state_publisher', parameters={'robot_description': load_urdf('')})
 
 
-def _device_dir(namespace: str) -> Path:
+def device_dir(namespace: str, domain_id: int) -> Path:
+    """The folder of an emulated graph's serial links: one per user, domain and namespace.
+
+    Two emulated graphs of one user on different domains (or namespaces) never share a link.
+    """
     tag = namespace.strip('/').replace('/', '_') or 'root'
-    return Path(tempfile.gettempdir()) / f'myrmex-{os.getuid()}-{tag}'
+    return Path(tempfile.gettempdir()) / f'myrmex-{os.getuid()}-d{int(domain_id)}-{tag}'
 
 
-def _hardware_nodes(hardware: str, namespace: str,
+def scenario_names() -> tuple[str, ...]:
+    """The simulator's scenarios (``myrmex_sim.scenarios.scenario_catalog``), the names
+    ``scenario`` takes."""
+    from myrmex_sim.scenarios import scenario_catalog
+
+    return tuple(scenario_catalog())
+
+
+def experiment_scenarios() -> dict[str, str]:
+    """Per experiment (``experiments <name>``), the simulator scenario(s) it runs on."""
+    from myrmex_bringup.experiments.spec import EXPERIMENTS
+
+    return {name: ', '.join(dict.fromkeys(run.scenario for run in exp.runs))
+            for name, exp in EXPERIMENTS.items()}
+
+
+def check_scenario(name: str) -> None:
+    """Refuse a name that is not a simulator scenario, pointing an experiment to its own.
+
+    Raises:
+        ValueError: ``name`` is not in :func:`scenario_names`.
+    """
+    names = scenario_names()
+    if name in names:
+        return
+    experiments = experiment_scenarios()
+    hint = (f"; {name!r} is an experiment (run it with 'experiments {name}'), on scenario "
+            f'{experiments[name]}' if name in experiments else '')
+    msg = f'unknown scenario {name!r}: the scenarios are {", ".join(names)}{hint}'
+    raise ValueError(msg)
+
+
+def _hardware_nodes(hardware: str, namespace: str, domain_id: int,
                     sim_parameters: Mapping[str, Any]) -> list[NodeLaunch]:
     if hardware == 'sim':
         return [NodeLaunch('myrmex_sim', 'sim', 'sim', ('sim.yaml',), dict(sim_parameters))]
@@ -109,7 +151,7 @@ def _hardware_nodes(hardware: str, namespace: str,
             NodeLaunch('myrmex_hw', 'imu_driver', 'imu_driver', ('imu_driver.yaml',)),
         ]
     if hardware == 'emulated':
-        devices = _device_dir(namespace)
+        devices = device_dir(namespace, domain_id)
         servo_port = str(devices / 'servo_bus')
         imu_port = str(devices / 'imu_board')
         return [
@@ -128,6 +170,25 @@ def _hardware_nodes(hardware: str, namespace: str,
     raise ValueError(msg)
 
 
+# The simulated robot with its controller runs in lockstep at the controller's period, paced to
+# the wall clock (the sim's real_time default): each tick's command is waited for, so a loaded
+# machine slows the world down instead of making the controller late, and the robot walks as
+# at real time (docs/decisions.md, Runtime). The tick waits for the inputs of its own time and
+# the planner ticks on the sim's samples, as in the experiments.
+CONTROL_PERIOD = 0.075  # s, posture_controller.yaml's period (the paper's T_s)
+LOCKSTEP_WAIT_FOR_INPUTS = 0.5  # s of wall time a tick may wait for its inputs
+
+
+def _lockstep_defaults(overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per node, the parameters of a simulated graph in lockstep (overrides still win)."""
+    if not overrides.get('sim', {}).get('lockstep', True):
+        return {}
+    period = overrides.get('posture_controller', {}).get('period', CONTROL_PERIOD)
+    return {'sim': {'lockstep': True, 'lockstep_period': period},
+            'posture_controller': {'wait_for_inputs': LOCKSTEP_WAIT_FOR_INPUTS},
+            'gait_planner': {'tick_source': 'joint_states'}}
+
+
 # The servo bus publishes joint_states at its cycle rate: every ~72 ms on the paper's HMI
 # bus, so the controller's default 0.1 s staleness limit would trip on ordinary jitter.
 BUS_JOINT_STATES_TIMEOUT = 0.25
@@ -142,6 +203,7 @@ def build_graph(
     control: bool = True,
     foxglove: bool = False,
     state_publisher: str = 'myrmex',
+    domain_id: int | None = None,
 ) -> list[NodeLaunch]:
     """The processes of the robot's graph, in start order.
 
@@ -151,18 +213,21 @@ def build_graph(
         scenario: simulator scenario (``sim`` only; ``None`` keeps the sim's default).
         use_sim_time: defaults to ``True`` with the simulator and ``False`` otherwise.
         overrides: per node name, parameters that win over every file and default.
-        control: include the control nodes.
         foxglove: add the Foxglove WebSocket server.
         state_publisher: one of :data:`STATE_PUBLISHERS`.
+        domain_id: the graph's ``ROS_DOMAIN_ID`` (default: ``$ROS_DOMAIN_ID`` or 42, as
+            the launcher's); it names the emulated links' folder.
 
     Raises:
-        ValueError: unknown hardware, or an override for a node not in the graph.
+        ValueError: unknown hardware or scenario, or an override for a node not in the graph
+            (or a ``sim:scenario`` override that is not a scenario).
     """
     sim_time = (hardware == 'sim') if use_sim_time is None else use_sim_time
     sim_parameters: dict[str, Any] = {}
     if scenario is not None:
+        check_scenario(scenario)
         sim_parameters['scenario'] = scenario
-    nodes = _hardware_nodes(hardware, namespace, sim_parameters)
+    nodes = _hardware_nodes(hardware, namespace, resolve_domain_id(domain_id), sim_parameters)
     if control:
         nodes += list(CONTROL_NODES)
         if state_publisher == 'robot_state_publisher':
@@ -182,9 +247,13 @@ def build_graph(
         msg = (f'parameter overrides for nodes not in the {hardware!r} graph: '
                f'{", ".join(unknown)} (nodes: {", ".join(sorted(names))})')
         raise ValueError(msg)
+    if 'scenario' in overrides.get('sim', {}):
+        check_scenario(str(overrides['sim']['scenario']))
+    lockstep = _lockstep_defaults(overrides) if hardware == 'sim' and control else {}
     result = []
     for node in nodes:
         parameters = dict(node.parameters)
+        parameters.update(lockstep.get(node.name, {}))
         if node.ros:
             parameters['use_sim_time'] = sim_time
         if node.name == 'posture_controller' and hardware in ('emulated', 'real'):

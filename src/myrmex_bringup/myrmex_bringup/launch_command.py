@@ -8,7 +8,11 @@ Usage::
     myrmex_launch                        # the simulated robot (hardware sim)
     myrmex_launch --hardware emulated    # real drivers on emulated serial buses
     myrmex_launch --scenario table2_A --duration 30 posture_controller:k_pitch:=0.3
+    myrmex_launch --list-scenarios       # the simulator scenarios and the experiments
     myrmex_launch demo                   # the demo job of 'make demo'
+
+The simulator runs in real time (paced to the wall clock); ``sim:real_time:=false`` lets it
+free-run, for benchmarks.
 """
 
 from __future__ import annotations
@@ -21,10 +25,12 @@ import sys
 from types import FrameType
 from typing import Any
 
+from myrmex_bringup.env import resolve_domain_id
 from myrmex_bringup.graph import (
     HARDWARE_CHOICES,
     NodeLaunch,
     build_graph,
+    experiment_scenarios,
     graph_summary,
     parse_override,
 )
@@ -37,17 +43,37 @@ from myrmex_bringup.launcher import (
 )
 
 
+def scenario_catalogue() -> str:
+    """The scenarios ``--scenario`` takes, and the experiments with the scenario of each."""
+    from myrmex_sim.scenarios import scenario_catalog
+
+    experiments = experiment_scenarios()
+    catalog = scenario_catalog()
+    width = max(len(n) for n in [*experiments, *catalog])
+    lines = ['scenarios (--scenario NAME, scenario:=NAME, sim:scenario:=NAME):']
+    lines += [f'  {name:<{width}}  {text}' for name, text in catalog.items()]
+    lines += ["experiments ('experiments NAME', 'make experiments EXPERIMENT=NAME'; each "
+              'starts its own graph):']
+    lines += [f'  {name:<{width}}  on {scenario}' for name, scenario in experiments.items()]
+    return '\n'.join(lines)
+
+
 def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='myrmex_launch',
-        description='Start the Myrmex graph without ros2 launch: each node its own process.',
+        description='Start the Myrmex graph without ros2 launch: each node its own process. '
+                    'The simulator runs in real time (sim:real_time:=false: free run).',
+        epilog=scenario_catalogue(),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('words', nargs='*', metavar='[graph|demo] node:param:=value',
                         help="the job: 'graph' (default) runs the graph until stopped, 'demo' "
                              'runs the demo of make demo; then parameter overrides, values '
                              'in YAML')
     parser.add_argument('--hardware', default='sim', choices=HARDWARE_CHOICES)
-    parser.add_argument('--scenario', default=None, help='simulator scenario')
+    parser.add_argument('--scenario', default=None,
+                        help='simulator scenario (listed below and by --list-scenarios)')
+    parser.add_argument('--list-scenarios', action='store_true',
+                        help='print the scenarios and the experiments, and exit')
     parser.add_argument('--namespace', default='', help='namespace of every node')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
@@ -106,6 +132,9 @@ def _demo(args: argparse.Namespace, output: Path = Path('output')) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``myrmex_launch``; returns the process exit code."""
     args = _parse_args(argv)
+    if args.list_scenarios:
+        sys.stdout.write(scenario_catalogue() + '\n')
+        return 0
     if args.job == 'demo':
         try:
             return _demo(args)
@@ -118,7 +147,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             node, param, value = parse_override(text)
             overrides.setdefault(node, {})[param] = value
         nodes = build_graph(args.hardware, args.namespace, args.scenario, overrides=overrides,
-                            control=not args.no_control, foxglove=args.foxglove)
+                            control=not args.no_control, foxglove=args.foxglove,
+                            domain_id=resolve_domain_id(args.domain_id))
     except ValueError as exc:
         sys.stderr.write(f'myrmex_launch: {exc}\n')
         return 2

@@ -7,13 +7,20 @@ stops the whole graph; a node that died is named, with its exit code, and makes 
 launcher exit non-zero. DDS discovery stays on this machine and a domain ID is set unless
 the user chose them (:mod:`myrmex_bringup.env`).
 
+Each node runs in a session of its own (a Ctrl-C at the terminal reaches the launcher only,
+which stops the graph in order), and is bound to the launcher's life: the kernel sends it
+SIGTERM when the launcher dies, however it ends (SIGKILL, the end of a ``timeout``, a CI
+job's cleanup), so no node outlives its launcher (``PR_SET_PDEATHSIG``, Linux).
+
 The command line is :mod:`myrmex_bringup.launch_command`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import contextlib
+import ctypes
+import ctypes.util
 import os
 from pathlib import Path
 import shlex
@@ -105,6 +112,26 @@ def node_command(node: NodeLaunch, namespace: str, params_file: Path | None,
     return command
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+_prctl = ctypes.CDLL(ctypes.util.find_library('c'), use_errno=True).prctl
+_prctl.argtypes = (ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong)
+_prctl.restype = ctypes.c_int
+
+
+def _bound_to(parent: int) -> Callable[[], None]:
+    """A ``preexec_fn``: the child gets SIGTERM when ``parent`` (the launcher) dies.
+
+    The death signal follows the thread that forked the child, so start processes from a
+    thread that lives as long as the graph (the launcher's callers use the main thread).
+    """
+    def preexec() -> None:
+        if _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) != 0:
+            os._exit(126)
+        if os.getppid() != parent:  # the launcher died before the prctl took hold
+            os._exit(126)
+    return preexec
+
+
 class _Process:
     def __init__(self, node: NodeLaunch, popen: subprocess.Popen[bytes],
                  reader: threading.Thread) -> None:
@@ -178,7 +205,9 @@ class Launcher:
                         os.unlink(node.ready_path)
                 popen = subprocess.Popen(
                     command, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                    stderr=subprocess.STDOUT, start_new_session=True)
+                    stderr=subprocess.STDOUT, start_new_session=True,
+                    # Safe with the log threads: it takes no lock (a prctl and a getppid).
+                    preexec_fn=_bound_to(os.getpid()))  # noqa: PLW1509
                 assert popen.stdout is not None
                 reader = threading.Thread(target=self._pump, args=(node.name, popen.stdout),
                                           name=f'log-{node.name}', daemon=True)

@@ -10,7 +10,7 @@
     scenario: flat             # flat, platform6, platform3, blocks, table2_A..D, rough, step
     seed: 0
     gui: false                 # headless (pybullet DIRECT)
-    real_time: false           # free-run as fast as possible
+    real_time: true            # paced to the wall clock; false: free run (benchmarks)
     lockstep: false
     lockstep_period: 0.075     # s, the controller's period (the paper's T_s)
     lockstep_timeout: 1.0      # s of wall time per stop

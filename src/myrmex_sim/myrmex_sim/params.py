@@ -57,8 +57,8 @@ SIM_PARAMS = ParamTable([
               read_only=True),
     ParamSpec('gui', False, 'open the pybullet window (default headless, DIRECT)',
               read_only=True),
-    ParamSpec('real_time', False, 'pace simulated time to the wall clock (default: as fast '
-              'as possible)'),
+    ParamSpec('real_time', True, 'pace simulated time to the wall clock (false: free run, as '
+              'fast as possible, for experiments and benchmarks)'),
     ParamSpec('real_time_factor', 1.0, 'target speed when real_time is true (1 = real time)',
               (0.01, 100.0)),
     ParamSpec('lockstep', False, 'stop at every lockstep_period until a joint command '

@@ -55,9 +55,12 @@ __all__ = ['main']
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='experiments', description=__doc__.split('\n\n')[0])
-    parser.add_argument('name', help="experiment name, 'all', 'list', 'matrix' (issue 15's "
+    parser.add_argument('name', nargs='?', default=None,
+                        help="experiment name (--list), 'all', 'list', 'matrix' (issue 15's "
                         "cases x methods x runs) or 'report' (the matrix's table into the "
                         'README)')
+    parser.add_argument('--list', action='store_true',
+                        help='print the experiments and the scenario each runs on, and exit')
     parser.add_argument('--output', default='output', help='output folder (default: output)')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 42)')
@@ -201,15 +204,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         for line in lines:
             _out(line)
         return 0
-    if args.name == 'list':
+    if args.list or args.name == 'list':
         for exp in EXPERIMENTS.values():
-            _out(f'{exp.name:<16} {exp.figure:<11} {exp.description}')
+            scenarios = ', '.join(dict.fromkeys(run.scenario for run in exp.runs))
+            _out(f'{exp.name:<16} {exp.figure:<11} {exp.description} (scenario {scenarios})')
         return 0
+    if args.name is None:
+        sys.stderr.write('experiments: name an experiment (experiments --list), or all\n')
+        return 2
     names = [n for n in EXPERIMENTS if n != 'demo'] if args.name == 'all' else [args.name]
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
+        from myrmex_bringup.graph import scenario_names
+
+        hint = (f'; {unknown[0]!r} is a simulator scenario (myrmex_launch --scenario '
+                f'{unknown[0]})' if unknown[0] in scenario_names() else '')
         sys.stderr.write(f'experiments: unknown experiment {unknown[0]!r}; one of '
-                         f'{", ".join(EXPERIMENTS)}, all, list\n')
+                         f'{", ".join(EXPERIMENTS)}, all, list{hint}\n')
         return 2
     if args.duration is not None and args.duration <= 0:
         sys.stderr.write('experiments: --duration must be > 0\n')

@@ -3,8 +3,13 @@
 Stands in for ``servo_bridge`` and ``imu_driver``: subscribes ``joint_commands`` and
 publishes ``joint_states``, ``imu/data_raw``, ``imu/mag``, ``/clock``, ``sim/ground_truth``,
 ``sim/foot_contacts`` and ``/diagnostics``. The simulated time is the node's own step
-count; stepping runs on a steady-clock timer, as fast as possible, paced to the wall clock
-(``real_time``) or held at lockstep stops (``lockstep``).
+count; stepping runs on a steady-clock timer, paced to the wall clock (``real_time``, the
+default), as fast as possible (free run) or held at lockstep stops (``lockstep``).
+
+Paced to the wall clock, the sim never catches up in a burst: when it falls more than
+``_MAX_LAG`` behind (``_MAX_LAG_LOCKSTEP`` in lockstep) because the machine cannot keep up,
+it lets the lag go, so simulated time runs slower than the wall clock but never faster, and
+it says so (log and ``/diagnostics``).
 """
 
 from __future__ import annotations
@@ -41,6 +46,15 @@ __all__ = ['SimNode', 'main']
 _THROTTLE = 2.0
 _BUDGET = 0.005  # s of wall time per stepping callback
 _REPEAT_CLOCK = 0.25  # s of wall time between repeats of /clock at a lockstep stop
+# s of simulated time the sim may be behind its wall-clock target before the lag is dropped:
+# two sample periods, well inside the controllers' 0.1 s input timeouts; in lockstep, where
+# the controller gates every stop, 0.1 s, so the waits at the stops are made up for but a
+# stall is not (the sim never runs ahead of the wall clock over more than that).
+_MAX_LAG = 0.02
+_MAX_LAG_LOCKSTEP = 0.1
+# RTF below this fraction of real_time_factor (over one diagnostics period) is 'cannot keep up'.
+_KEEP_UP = 0.9
+_SLOW_LOG = 10.0  # s of wall time between 'cannot keep up' warnings
 _OUTPUTS = ('joint_state_rate', 'imu_rate', 'ground_truth_rate', 'contacts_rate')
 
 
@@ -118,6 +132,7 @@ class SimNode(Node):
         self._diag_wall = self._wall0
         self._diag_sim_ns = 0
         self._rtf = 0.0
+        self._slow = False
         # 1 ms: overdue at once while free-running (each call steps for _BUDGET), and a
         # gentle poll when paced to the wall clock (real_time may be switched at run time).
         self._step_timer = self.create_timer(0.001, self._tick, clock=self._steady)
@@ -131,8 +146,15 @@ class SimNode(Node):
         self.create_timer(1.0, self._diagnose, clock=self._steady)
         self._publish_samples(initial=True)
         self._publish_clock()
-        mode = 'lockstep' if self._gate else ('real time' if values['real_time'] else
-                                              'free run')
+        if self._gate is not None:
+            mode = (f'lockstep (every {values["lockstep_period"]} s waits for the controller)'
+                    + (f', real time (x{values["real_time_factor"]:g} the wall clock)'
+                       if values['real_time'] else ', otherwise free run'))
+        elif values['real_time']:
+            mode = f'real time (x{values["real_time_factor"]:g} the wall clock)'
+        else:
+            mode = ('free run (as fast as the CPU allows, not paced to the wall clock: for '
+                    'benchmarks; real_time:=true to drive the robot)')
         self.get_logger().info(
             f'scenario {config.scenario}, {rate} Hz physics, {mode}, '
             f'{"bus emulation, " if config.bus_emulation else ""}'
@@ -179,7 +201,11 @@ class SimNode(Node):
             self._publish_clock(force=True)
         before = gate.timeouts
         if gate.may_pass(self._sim.t_ns, time.monotonic()):
-            if gate.timeouts > before:
+            if gate.timeouts > before and self.accepted == 0:
+                self.get_logger().info(
+                    'lockstep: waiting for the first joint command of the controller (the robot '
+                    'holds its stand pose meanwhile)', once=True)
+            elif gate.timeouts > before:
                 self.get_logger().warning(
                     f'lockstep: no joint command stamped >= {self._sim.t:.3f} s within '
                     f'{gate.timeout} s; continuing ({gate.timeouts} timeouts so far)',
@@ -195,9 +221,7 @@ class SimNode(Node):
         deadline = time.monotonic() + _BUDGET
         limit = None
         if self._params['real_time']:
-            allowed_ns = self._sim0_ns + (time.monotonic() - self._wall0) \
-                * self._params['real_time_factor'] * NS_PER_S
-            limit = int(allowed_ns // sim.step_ns)
+            limit = self._paced_limit(time.monotonic())
         while self.context.ok():
             if gate is not None and not gate.may_pass(sim.t_ns, time.monotonic()):
                 self._publish_clock()
@@ -214,6 +238,17 @@ class SimNode(Node):
                 self._publish_clock()
             if time.monotonic() >= deadline:
                 return
+
+    def _paced_limit(self, wall: float) -> int:
+        """Step count the wall clock allows now; drops any lag beyond ``_MAX_LAG``."""
+        rtf = float(self._params['real_time_factor'])
+        allowed_ns = self._sim0_ns + (wall - self._wall0) * rtf * NS_PER_S
+        max_lag = _MAX_LAG if self._gate is None else _MAX_LAG_LOCKSTEP
+        excess = allowed_ns - self._sim.t_ns - max_lag * NS_PER_S
+        if excess > 0:
+            self._wall0 += excess / (rtf * NS_PER_S)
+            allowed_ns -= excess
+        return int(allowed_ns // self._sim.step_ns)
 
     # ---------------------------------------------------------------- publish
     def _publish_clock(self, force: bool = False) -> None:
@@ -290,17 +325,36 @@ class SimNode(Node):
         self._diag_wall = wall
         self._diag_sim_ns = sim.t_ns
         timeouts = self._gate.timeouts if self._gate is not None else 0
+        real_time = bool(self._params['real_time'])
+        target = float(self._params['real_time_factor'])
+        # Before the controller's first command a lockstep sim waits for it to start.
+        self._slow = (real_time and self._rtf < _KEEP_UP * target
+                      and (self._gate is None or self.accepted > 0))
         status = DiagnosticStatus()
         status.name = f'{self.get_fully_qualified_name()}: simulator'
         status.hardware_id = 'myrmex_sim'
-        status.level = DiagnosticStatus.WARN if (timeouts or self.rejected) else \
-            DiagnosticStatus.OK
-        status.message = 'blocked at lockstep stop' if self._blocked else 'running'
+        status.level = DiagnosticStatus.WARN if (timeouts or self.rejected or self._slow) \
+            else DiagnosticStatus.OK
+        if self._slow:
+            status.message = (f'cannot keep up with real time: running at {self._rtf:.2f} x '
+                              'the wall clock')
+            waits = ' and the controller at every stop' if self._gate is not None else ''
+            self.get_logger().warning(
+                f'{status.message} (target {target:g}): the machine is too loaded for the '
+                f'{sim.config.physics_rate} Hz physics{waits}', throttle_duration_sec=_SLOW_LOG)
+        elif self._blocked:
+            status.message = 'blocked at lockstep stop'
+        else:
+            status.message = 'running'
         items = {
             'scenario': sim.config.scenario,
             'sim_time': f'{sim.t:.3f}',
             'steps': str(sim.steps),
             'real_time_factor': f'{self._rtf:.2f}',
+            'pacing': ', '.join(
+                (['lockstep'] if self._gate is not None else [])
+                + ([f'real time x{target:g}'] if real_time else
+                   [] if self._gate is not None else ['free run'])),
             'physics_rate': str(sim.config.physics_rate),
             'lockstep': str(self._gate is not None).lower(),
             'lockstep_timeouts': str(timeouts),
