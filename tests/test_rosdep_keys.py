@@ -26,6 +26,7 @@ JAZZY_PACKAGES = {
     'rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'nav_msgs', 'diagnostic_msgs',
     'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'builtin_interfaces',
     'ament_index_python', 'launch', 'launch_ros', 'dynamixel_sdk', 'rosidl_parser',
+    'ament_cmake', 'rosidl_default_generators', 'rosidl_default_runtime',
 }
 # rosdep/python.yaml: key -> (installer on Debian/Ubuntu, what it installs)
 SYSTEM_KEYS = {
@@ -50,7 +51,9 @@ MODULE_KEYS = {
     'zstandard': 'mcap-ros2-support',
 }
 # Dependencies with no (recent enough) Debian package: the pip step installs them pinned.
-PIP_ONLY = {'pybullet', 'mcap', 'mcap-ros2-support', 'numba'}
+PIP_ONLY = {'pybullet', 'mcap', 'mcap-ros2-support', 'numba', 'foxglove-sdk'}
+# Python module -> PyPI package, for the modules no rosdep key provides (the pip step only).
+PIP_STEP_MODULES = {'foxglove': 'foxglove-sdk'}
 
 
 def _packages() -> list[Path]:
@@ -97,7 +100,11 @@ def _third_party_imports(package: Path) -> set[str]:
 def test_every_import_comes_from_a_declared_key(package_xml: Path) -> None:
     keys = _keys(package_xml)
     declared = keys['depend'] | keys['exec_depend']
+    pip_step = _pins(REPO / 'requirements-ros.txt')
     for module in sorted(_third_party_imports(package_xml.parent)):
+        if module in PIP_STEP_MODULES:
+            assert PIP_STEP_MODULES[module] in pip_step, f'{module}: not in the pip step'
+            continue
         key = MODULE_KEYS.get(module, module)
         assert key in declared, f'{package_xml.parent.name} imports {module}: declare {key}'
 

@@ -7,10 +7,9 @@
   <maintainer email="dev@myrmex.invalid">Myrmex developers</maintainer>
   <license>Apache-2.0</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>myrmex_ros_util</exec_depend>
-  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- foxglove-sdk has no rosdep key: the pip step installs it (docs/ros2-install.md) -->
 
   <test_depend>python3-pytest</test_depend>
 
