@@ -18,11 +18,13 @@ import pytest
 
 from myrmex_bringup.experiments.execute import SIM_LOCKSTEP
 from myrmex_bringup.experiments.nodes.runner import graph_for, run_graph
-from myrmex_bringup.experiments.spec import WALK_SIM, Setpoint, walk
+from myrmex_bringup.experiments.spec import Setpoint, walk
 from myrmex_kinematics.frames import rot_z
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 SETTLE = 1.0
+# The terrain case walks its 0.5 m on the patch itself, not on the flat run-up before it.
+ON_PATCH = {'terrain_start': 0.0}
 DISTANCE = 0.5
 
 
@@ -78,7 +80,7 @@ def drift(bag: Path) -> dict[str, float]:
 
 def run_walk(tmp_path: Path, domain: int, scenario: str) -> Path:
     bag = tmp_path / 'bag'
-    sim = {**SIM_LOCKSTEP, 'lockstep_period': 0.075, **(WALK_SIM if scenario != 'flat' else {})}
+    sim = {**SIM_LOCKSTEP, 'lockstep_period': 0.075, **(ON_PATCH if scenario != 'flat' else {})}
     nodes = graph_for(scenario, sim, {'posture_controller': {'period': 0.075}}, True, '', bag)
     run_graph(nodes, schedule, SETTLE + DISTANCE / 0.06, domain_id=domain, wall_timeout=900.0)
     return bag
