@@ -286,13 +286,32 @@ def test_static_experiments_get_their_rows_when_they_have_run(tmp_path: Path) ->
     from myrmex_bringup.experiments.report import static_rows
 
     assert static_rows(tmp_path) == ''
-    (tmp_path / 'steps').mkdir()
+    (tmp_path / 'steps' / 'latest').mkdir(parents=True)  # the latest complete run's folder
     metrics = {'x_mm': 9.8, 'y_mm': 10.1, 'z_mm': 10.0, 'roll_deg': 9.9, 'pitch_deg': 10.0,
                'yaw_deg': 10.2}
-    (tmp_path / 'steps' / 'metrics.json').write_text(json.dumps({'metrics': {'steps':
-                                                                              metrics}}))
+    (tmp_path / 'steps' / 'latest' / 'metrics.json').write_text(
+        json.dumps({'metrics': {'steps': metrics}}))
     rows = static_rows(tmp_path)
     assert '9.8–10.1 mm / 9.9–10.2°' in rows and '✔' in rows
+
+
+def test_the_demo_block_comes_from_the_latest_complete_demo(tmp_path: Path) -> None:
+    from myrmex_bringup.experiments.report import DEMO_BEGIN, DEMO_END, write_report
+
+    readme = tmp_path / 'README.md'
+    readme.write_text(f'intro\n{DEMO_BEGIN}\nold\n{DEMO_END}\n<!-- results:begin -->\n'
+                      '<!-- results:end -->\n')
+    write_report(tmp_path, readme)
+    assert 'old' in readme.read_text()  # no demo has completed: the block is left alone
+    (tmp_path / 'demo' / 'latest').mkdir(parents=True)
+    (tmp_path / 'demo' / 'latest' / 'metrics.json').write_text(json.dumps(
+        {'figure': 'Fig. 14(A)', 'metrics': {'control': {'pitch_p95_deg': 0.5,
+                                                         'roll_p95_deg': 0.25}}}))
+    write_report(tmp_path, readme)
+    text = readme.read_text()
+    block = text[text.index(DEMO_BEGIN):text.index(DEMO_END)]
+    assert 'old' not in block and 'pitch_p95_deg' in block and '0.5' in block
+    assert 'NOT MET' in block  # 0.5 deg is outside the paper's 0.35 deg
 
 
 def test_a_failed_run_leaves_no_result_and_the_matrix_goes_on(tmp_path: Path) -> None:

@@ -6,7 +6,9 @@ and per case and method takes the median and the worst run of each metric
 (worst: the lowest distance, CoG fraction and margin, the highest attitude and error).
 The table replaces what stands between ``<!-- results:begin -->`` and
 ``<!-- results:end -->`` in the README; each case's PNG (``<output>/matrix/<case>/<case>.png``)
-shows the median run of each method in the style of Fig. 14 (the experiments' plot).
+shows the median run of each method in the style of Fig. 14 (the experiments' plot). The
+metrics of the latest complete ``make demo`` replace the README's ``<!-- demo:begin -->`` ...
+``<!-- demo:end -->`` block.
 """
 
 from __future__ import annotations
@@ -26,12 +28,15 @@ from myrmex_bringup.experiments.matrix import (
     Case,
     applicable_overrides,
 )
+from myrmex_bringup.experiments.targets import metrics_table
 
 __all__ = ['BEGIN', 'END', 'aggregate', 'load_results', 'results_table', 'verdict',
            'write_report']
 
 BEGIN = '<!-- results:begin -->'
 END = '<!-- results:end -->'
+DEMO_BEGIN = '<!-- demo:begin -->'
+DEMO_END = '<!-- demo:end -->'
 
 #: Metrics whose worst run is the lowest (the others: the highest).
 LOWER_IS_WORSE = frozenset({'distance_30s_m', 'cog_inside_fraction', 'min_margin_m', 'crossed',
@@ -192,17 +197,30 @@ def results_table(agg: Mapping[tuple[str, str], Mapping[str, Any]],
     return '\n'.join(lines)
 
 
-def replace_between_markers(text: str, table: str) -> str:
-    """``text`` with what stands between :data:`BEGIN` and :data:`END` replaced by ``table``.
+def replace_between_markers(text: str, table: str, begin: str = BEGIN,
+                            end: str = END) -> str:
+    """``text`` with what stands between ``begin`` and ``end`` replaced by ``table``.
 
     Raises:
         ValueError: the markers are missing or out of order.
     """
-    i, j = text.find(BEGIN), text.find(END)
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
-        msg = f'report: the README has no {BEGIN} ... {END} block'
+        msg = f'report: the README has no {begin} ... {end} block'
         raise ValueError(msg)
-    return text[:i + len(BEGIN)] + '\n' + table + '\n' + text[j:]
+    return text[:i + len(begin)] + '\n' + table + '\n' + text[j:]
+
+
+def demo_block(output: Path) -> str | None:
+    """The metrics of the latest complete ``make demo`` as it printed them, in a code block;
+    ``None`` if no demo has completed."""
+    path = output / 'demo' / 'latest' / 'metrics.json'
+    if not path.is_file():
+        return None
+    summary = json.loads(path.read_text(encoding='utf-8'))
+    lines = [f"demo ({summary.get('figure', '')}): each metric, the paper's value, the verdict:",
+             *('  ' + line for line in metrics_table('walk', summary.get('metrics', {})))]
+    return '\n'.join(['```', '$ make demo', '...', *lines, '```'])
 
 
 def _median_run(runs: Sequence[Mapping[str, Any]], metric: str) -> Mapping[str, Any]:
@@ -253,9 +271,9 @@ def plot_cases(output: Path, results: Sequence[Mapping[str, Any]]) -> list[Path]
 
 def static_rows(output: Path) -> str:
     """Rows of the static experiments without a matrix case (``steps``, ``trajectory``) from
-    their latest ``output/<name>/metrics.json``; empty if neither has run."""
+    their latest ``output/<name>/latest/metrics.json``; empty if neither has run."""
     rows = []
-    steps = output / 'steps' / 'metrics.json'
+    steps = output / 'steps' / 'latest' / 'metrics.json'
     if steps.is_file():
         m = json.loads(steps.read_text())['metrics'].get('steps', {})
         moved = [abs(float(m[k])) for k in ('x_mm', 'y_mm', 'z_mm') if k in m]
@@ -266,7 +284,7 @@ def static_rows(output: Path) -> str:
                         f'| {min(moved):.1f}–{max(moved):.1f} mm / '
                         f'{min(turned):.1f}–{max(turned):.1f}° | as commanded '
                         f'| {"✔" if ok else "✘"} within 1 |')
-    traj = output / 'trajectory' / 'metrics.json'
+    traj = output / 'trajectory' / 'latest' / 'metrics.json'
     if traj.is_file():
         m = json.loads(traj.read_text())['metrics'].get('trajectory', {})
         if 'pitch_rms_error_deg' in m:
@@ -288,6 +306,9 @@ def write_report(output: Path, readme: Path) -> list[str]:
     table = results_table(agg) + static_rows(output)
     text = readme.read_text(encoding='utf-8')
     new = replace_between_markers(text, table)
+    demo = demo_block(output)
+    if demo is not None and DEMO_BEGIN in new:
+        new = replace_between_markers(new, demo, DEMO_BEGIN, DEMO_END)
     if new != text:
         readme.write_text(new, encoding='utf-8')
     lines = [f'report: {len(results)} runs, {len(agg)} case x method groups -> {readme}']
