@@ -111,9 +111,9 @@ def check_every_topic_decodes(bag: Path) -> set[str]:
 
 ODOMETRY_TARGET_MISSED = pytest.mark.xfail(
     strict=False,
-    reason='issue 19 target not met: flat-ground drift measured 4.0 % (paper swings) and 4.5 % '
-           '(reactive swings) over 0.46 m after the contact-aware gait landed, against the '
-           "issue's 3 % (and this test's 4 %); terrain A heading 1.7-3.2 deg/m against 2")
+    reason='issue 19 target not met since the contact-aware gait landed: flat-ground drift '
+           "4.0, 4.5, 4.5 and 6.6 % over 0.46 m in four runs against the issue's 3 % (this "
+           'test: 4 %); terrain A 17 % in one run (this test: 8 %)')
 
 
 @ODOMETRY_TARGET_MISSED
