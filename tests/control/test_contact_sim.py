@@ -51,7 +51,8 @@ def _walk(monkeypatch, duration: float, planner: dict[str, Any] | None = None,
 
     monkeypatch.setattr(gait_module.GaitPlanner, 'step', recording_step)
     run = Run(label='test', scenario='flat', duration=duration, schedule=lambda t: Setpoint(),
-              settle=SETTLE, overrides={'gait_planner': dict(planner or {})})
+              settle=SETTLE, overrides={'gait_planner': {'swing_mode': 'reactive',
+                                                         **dict(planner or {})}})
     rec = run_closed_loop(run, duration, lambda t: Setpoint(
         cmd_vel=(0.06, 0.0, 0.0) if t >= SETTLE else (0.0, 0.0, 0.0)))
     out = {k: v if k in ('phase1', 'landed', 'no_ground') else np.array(v)

@@ -19,7 +19,7 @@ gait_planner:
     touchdown_reference: lift_off      # lift_off | stance_plane
     liftoff_wait: 0.1                # s, longest wait of a lift-off for the landing feet
     touchdown_tolerance: 0.0005      # m, no contact estimate: one this close above its AEP
-    swing_mode: reactive             # reactive (ends at contact) | paper (predefined curve)
+    swing_mode: paper                # paper (predefined curve) | reactive (ends at contact)
     search_depth: 0.06               # m, a late foot searches this far below its AEP
     search_speed: 0.1                # m/s
     search_lead: 0.008               # m, search target at most this below the measured foot

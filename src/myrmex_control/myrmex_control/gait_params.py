@@ -69,7 +69,7 @@ TABLE = ParamTable([
     ParamSpec('touchdown_tolerance', 0.0005, 'where the contact estimator knows nothing (no '
               'efforts, no joint_commands heard), a landing foot measured this close above its '
               'touchdown point, or lower, is down (m)', (0.0, 0.01)),
-    ParamSpec('swing_mode', 'reactive', "how a swing ends: paper (the paper's predefined "
+    ParamSpec('swing_mode', 'paper', "how a swing ends: paper (the paper's predefined "
               'curve, landing when the swing time is over) or reactive (where the foot meets '
               'the ground: stops early, searches down late, lifts higher when blocked)',
               choices=SWING_MODES),

@@ -74,7 +74,9 @@ _PAPER = {'gait_planner': {'swing_mode': 'paper'},
 #: The methods side by side: the default parameters, the defaults with adaptive stance, the
 #: paper's method, no posture control.
 METHODS: dict[str, Method] = {m.name: m for m in (
-    Method('default', 'the default parameters (contact-aware swings and stance where built)'),
+    Method('default', 'the default parameters'),
+    Method('reactive', 'the defaults with the contact-aware swings of gait_planner swing_mode '
+           'reactive', {'gait_planner': {'swing_mode': 'reactive'}}),
     Method('adaptive', 'the defaults with the stance load sharing and height over the stance '
            'feet of posture_controller control_mode adaptive',
            {'posture_controller': {'control_mode': 'adaptive'}}),
