@@ -186,27 +186,27 @@ def test_median_worst_and_verdict_on_synthetic_results() -> None:
                                                     'fell': float(k == 1)})
                 for k in range(3)]
     agg = aggregate(results)
-    d = agg[('terrain_a', 'default')]
+    d = agg[('terrain_a', 'default', 'graph')]
     assert d['runs'] == 5
     assert d['pitch_p95_deg'][:2] == pytest.approx((0.6, 0.8))       # median, worst (max)
-    assert agg[('terrain_a', 'paper')]['distance_30s_m'][1] == pytest.approx(0.3)
-    assert agg[('terrain_a', 'paper')]['fell'][2] == 1                 # one run fell
+    assert agg[('terrain_a', 'paper', 'graph')]['distance_30s_m'][1] == pytest.approx(0.3)
+    assert agg[('terrain_a', 'paper', 'graph')]['fell'][2] == 1                 # one run fell
     case = CASES['terrain_a']
     assert verdict(case, d) == '✔'
-    v = verdict(case, agg[('terrain_a', 'paper')])
+    v = verdict(case, agg[('terrain_a', 'paper', 'graph')])
     assert v.startswith('✘') and 'distance_30s worst 0.30 m' in v and 'fell in 1 runs' in v
     assert verdict(case, None) == 'not run'
     # a worse worst run fails the stricter worst-run bound only
     bad = aggregate(results + [_result('terrain_a', 'default', 9, **{**good,
                                                                    'roll_p95_deg': 1.6})])
-    assert verdict(case, bad[('terrain_a', 'default')]) == '✘ roll_p95 worst 1.60°'
+    assert verdict(case, bad[('terrain_a', 'default', 'graph')]) == '✘ roll_p95 worst 1.60°'
     # a run without a value counts as the worst run
     nan = aggregate([_result('flat', 'default', 0, cog_inside_fraction=1.0,
                              pitch_p95_deg=math.nan, roll_p95_deg=0.1)])
-    assert 'pitch_p95 worst n/a' in verdict(CASES['flat'], nan[('flat', 'default')])
+    assert 'pitch_p95 worst n/a' in verdict(CASES['flat'], nan[('flat', 'default', 'graph')])
     low = aggregate([_result('flat', 'default', 0, cog_inside_fraction=0.9951,
                              pitch_p95_deg=0.1, roll_p95_deg=0.1)])
-    assert verdict(CASES['flat'], low[('flat', 'default')]) == '✘ CoG inside worst 0.995'
+    assert verdict(CASES['flat'], low[('flat', 'default', 'graph')]) == '✘ CoG inside worst 0.995'
 
 
 def test_table_has_a_row_per_case_and_method_and_no_timestamps() -> None:
@@ -247,14 +247,20 @@ def test_report_rewrites_only_the_marked_block(tmp_path: Path) -> None:
     assert readme.read_text() == text
 
 
-def test_graph_results_are_preferred_over_the_closed_loops(tmp_path: Path) -> None:
+def test_a_method_run_on_both_backends_has_a_row_for_each_graph_first(tmp_path: Path) -> None:
     keys = plan_matrix(['flat'], ['default', 'paper'], 1)
     list(run_matrix(keys, tmp_path, 'closed_loop', _fake_executor(
         {'default': WALK_SPEED / 2, 'paper': WALK_SPEED / 2}), log=lambda s: None))
     list(run_matrix(keys[:1], tmp_path, 'graph', _fake_executor({'default': WALK_SPEED}),
                     log=lambda s: None))
-    by = {(r['method'], r['backend']) for r in load_results(tmp_path)}
-    assert by == {('default', 'graph'), ('paper', 'closed_loop')}
+    results = load_results(tmp_path)
+    assert [(r['method'], r['backend']) for r in results] == [
+        ('default', 'graph'), ('default', 'closed_loop'), ('paper', 'closed_loop')]
+    table = results_table(aggregate(results), cases=['flat'], methods=['default', 'paper'])
+    rows = [x for x in table.splitlines() if x.startswith('| ') and '---' not in x][1:]
+    assert rows[0].startswith('| flat ground | default | 1 (graph) | 1.80 (1.80) |')
+    assert rows[1].startswith('| | default | 1 (closed loop) | 0.90 (0.90) |')
+    assert rows[2].startswith('| | paper | 1 (closed loop) |')
 
 
 # ------------------------------------------------------------------------------ demo

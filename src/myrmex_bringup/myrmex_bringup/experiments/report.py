@@ -1,9 +1,10 @@
 """``experiments report``: the matrix's results table into the README, and a plot per case.
 
-Reads every ``<output>/matrix/<case>/<method>/run<k>/result.json`` (the latest result of
-each run; the in-process closed loop's, ``matrix_closed_loop/``, where the graph has none),
-and per case and method takes the median and the worst run of each metric
-(worst: the lowest distance, CoG fraction and margin, the highest attitude and error).
+Reads every ``<output>/matrix/<case>/<method>/run<k>/result.json`` (runs of the whole graph)
+and ``<output>/matrix_closed_loop/...`` (runs of the in-process closed loop), and per case,
+method and backend takes the median and the worst run of each metric (worst: the lowest
+distance, CoG fraction and margin, the highest attitude and error): a method run on both
+backends has a row for each, the graph's first.
 The table replaces what stands between ``<!-- results:begin -->`` and
 ``<!-- results:end -->`` in the README; each case's PNG (``<output>/matrix/<case>/<case>.png``)
 shows the median run of each method in the style of Fig. 14 (the experiments' plot). The
@@ -37,6 +38,8 @@ BEGIN = '<!-- results:begin -->'
 END = '<!-- results:end -->'
 DEMO_BEGIN = '<!-- demo:begin -->'
 DEMO_END = '<!-- demo:end -->'
+#: The backends in the order of their rows: the whole graph over DDS, then the in-process loop.
+BACKENDS = ('graph', 'closed_loop')
 
 #: Metrics whose worst run is the lowest (the others: the highest).
 LOWER_IS_WORSE = frozenset({'distance_30s_m', 'cog_inside_fraction', 'min_margin_m', 'crossed',
@@ -44,37 +47,37 @@ LOWER_IS_WORSE = frozenset({'distance_30s_m', 'cog_inside_fraction', 'min_margin
 
 
 def load_results(output: Path) -> list[dict[str, Any]]:
-    """Every run result under ``output``, sorted by case, method and run.
-
-    A case and method with results of the whole graph (``matrix/``) uses those only; one
-    without falls back to the in-process closed loop's (``matrix_closed_loop/``). Each
-    result gets ``folder``, its run folder.
-    """
-    by_group: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    for backend in ('graph', 'closed_loop'):
-        found: dict[tuple[str, str], list[dict[str, Any]]] = {}
-        root = output / BACKEND_FOLDERS[backend]
-        for path in sorted(root.glob('*/*/run*/result.json')):
+    """Every run result under ``output``, of both backends, sorted by case, method, backend
+    (the graph's first) and run. Each result gets ``folder``, its run folder."""
+    out: list[dict[str, Any]] = []
+    for backend in BACKENDS:
+        for path in sorted((output / BACKEND_FOLDERS[backend]).glob('*/*/run*/result.json')):
             result = json.loads(path.read_text())
             result['folder'] = str(path.parent)
-            found.setdefault((result['case'], result['method']), []).append(result)
-        for key, runs in found.items():
-            by_group.setdefault(key, runs)
-    out = [r for runs in by_group.values() for r in runs]
-    return sorted(out, key=lambda r: (r['case'], r['method'], r['run']))
+            result.setdefault('backend', backend)
+            out.append(result)
+    return sorted(out, key=lambda r: (r['case'], r['method'], _backend_rank(r), r['run']))
+
+
+def _backend_rank(result: Mapping[str, Any]) -> int:
+    backend = str(result.get('backend'))
+    return BACKENDS.index(backend) if backend in BACKENDS else len(BACKENDS)
 
 
 def _value(x: Any) -> float:
     return math.nan if x is None else float(x)
 
 
-def aggregate(results: Iterable[Mapping[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
-    """Per (case, method): ``runs``, ``backends``, and per metric ``(median, worst, count)``
-    (``count``: runs in which the metric is true, i.e. > 0)."""
-    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+Group = tuple[str, str, str]
+
+
+def aggregate(results: Iterable[Mapping[str, Any]]) -> dict[Group, dict[str, Any]]:
+    """Per (case, method, backend): ``runs``, ``backends``, and per metric
+    ``(median, worst, count)`` (``count``: runs in which the metric is true, i.e. > 0)."""
+    groups: dict[Group, list[Mapping[str, Any]]] = {}
     for r in results:
-        groups.setdefault((r['case'], r['method']), []).append(r)
-    out: dict[tuple[str, str], dict[str, Any]] = {}
+        groups.setdefault((r['case'], r['method'], str(r.get('backend'))), []).append(r)
+    out: dict[Group, dict[str, Any]] = {}
     for key, runs in groups.items():
         stats: dict[str, Any] = {'runs': len(runs),
                                  'backends': sorted({str(r.get('backend')) for r in runs}),
@@ -141,7 +144,7 @@ def _pair(stats: Mapping[str, Any], name: str, scale: float = 1.0, digits: int =
     return f'{_num(median * scale, digits)} ({_num(worst * scale, digits)})'
 
 
-def results_table(agg: Mapping[tuple[str, str], Mapping[str, Any]],
+def results_table(agg: Mapping[Group, Mapping[str, Any]],
                   cases: Sequence[str] = tuple(CASES),
                   methods: Sequence[str] = tuple(METHODS)) -> str:
     """The Markdown table: one row per case and method, median (worst run) per cell."""
@@ -160,41 +163,48 @@ def results_table(agg: Mapping[tuple[str, str], Mapping[str, Any]],
                and not applicable_overrides(METHODS[m])[0]}
     for name in cases:
         case = CASES[name]
-        for n, method in enumerate(methods):
-            stats = agg.get((name, method))
-            head = (f'| {case.title} |' if n == 0 else '| |')
-            tail = f'| {case.paper} | {case.target} |' if n == 0 else '| | |'
-            if stats is None:
-                why = ('not run: this build lacks its switches, so it is the default'
-                       if method in unbuilt else 'not run')
-                lines.append(f'{head} {method} | 0 | | | | {tail} {why} |')
-                continue
-            label = method
-            if stats['missing']:
-                note = ', '.join(stats['missing'])
-                mark = notes.setdefault(note, len(notes) + 1)
-                label = f'{method} [{mark}]'
-            runs = f'{stats["runs"]} ({"/".join(stats["backends"])})'
-            if case.walking:
-                distance = _pair(stats, 'distance_30s_m')
-                support = (f'{_pair(stats, "cog_inside_fraction", digits=3)} / '
-                           f'{_pair(stats, "min_margin_m", 1000.0, 0)}')
-                attitude = (f'{_pair(stats, "pitch_p95_deg")} / '
-                            f'{_pair(stats, "roll_p95_deg")}')
-                falls = str(stats.get('fell', (0, 0, 0))[2])
-                if 'crossed' in stats and case.name.startswith('step'):
-                    falls += f'; crossed in {stats["crossed"][2]}'
-            else:
-                distance = support = '—'
-                attitude = ('error 2 s after stops: '
-                            + _pair(stats, 'worst_error_2s_after_stop_deg'))
-                falls = '—'
-            lines.append(f'{head} {label} | {runs} | {distance} | {support} | {attitude} '
-                         f'| {falls} {tail} {verdict(case, stats)} |')
+        n = 0
+        for method in methods:
+            found: list[Mapping[str, Any] | None] = [
+                agg[(name, method, b)] for b in BACKENDS if (name, method, b) in agg]
+            for stats in found or [None]:
+                head = (f'| {case.title} |' if n == 0 else '| |')
+                tail = f'| {case.paper} | {case.target} |' if n == 0 else '| | |'
+                n += 1
+                lines.append(_row(case, method, stats, head, tail, unbuilt, notes))
     for note, mark in notes.items():
         lines.append(f"\n[{mark}] built without {note}: these runs used the nodes' only "
                      "(the paper's) behaviour for them.")
     return '\n'.join(lines)
+
+
+def _row(case: Case, method: str, stats: Mapping[str, Any] | None, head: str, tail: str,
+         unbuilt: set[str], notes: dict[str, int]) -> str:
+    """One table row: a method's runs on one backend, or its 'not run' row."""
+    if stats is None:
+        why = ('not run: this build lacks its switches, so it is the default'
+               if method in unbuilt else 'not run')
+        return f'{head} {method} | 0 | | | | {tail} {why} |'
+    label = method
+    if stats['missing']:
+        note = ', '.join(stats['missing'])
+        mark = notes.setdefault(note, len(notes) + 1)
+        label = f'{method} [{mark}]'
+    runs = f'{stats["runs"]} ({"/".join(b.replace("_", " ") for b in stats["backends"])})'
+    if case.walking:
+        distance = _pair(stats, 'distance_30s_m')
+        support = (f'{_pair(stats, "cog_inside_fraction", digits=3)} / '
+                   f'{_pair(stats, "min_margin_m", 1000.0, 0)}')
+        attitude = f'{_pair(stats, "pitch_p95_deg")} / {_pair(stats, "roll_p95_deg")}'
+        falls = str(stats.get('fell', (0, 0, 0))[2])
+        if 'crossed' in stats and case.name.startswith('step'):
+            falls += f'; crossed in {stats["crossed"][2]}'
+    else:
+        distance = support = '—'
+        attitude = 'error 2 s after stops: ' + _pair(stats, 'worst_error_2s_after_stop_deg')
+        falls = '—'
+    return (f'{head} {label} | {runs} | {distance} | {support} | {attitude} '
+            f'| {falls} {tail} {verdict(case, stats)} |')
 
 
 def replace_between_markers(text: str, table: str, begin: str = BEGIN,
@@ -245,6 +255,8 @@ def plot_cases(output: Path, results: Sequence[Mapping[str, Any]]) -> list[Path]
         params: dict[str, Any] = {}
         for method in METHODS:
             runs = [r for r in results if r['case'] == name and r['method'] == method]
+            if runs:
+                runs = [r for r in runs if r.get('backend') == runs[0].get('backend')]
             path = None
             if runs:
                 metric = 'pitch_p95_deg' if case.walking else 'worst_error_2s_after_stop_deg'
