@@ -38,9 +38,10 @@ def feet_in_body(p: np.ndarray, R: np.ndarray, feet_world: np.ndarray) -> np.nda
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.0, 0.2), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi))
 def test_planted_feet_give_the_path_back(speed: float, turn: float, yaw0: float) -> None:
-    """A tripod gait whose planted feet never move in the world, the heading integrated from
-    the gyro: the odometry equals the true displacement (in the start heading's frame) to
-    rounding, the heading to the trapezoid rule's error."""
+    """A tripod gait whose planted feet never move in the world (two samples of double
+    support at each switch), the heading integrated from the gyro: the odometry equals the
+    true displacement (in the start heading's frame) to rounding, the heading to the
+    trapezoid rule's error."""
     odo = LegOdometry()
     dt = 0.01
     feet_world = np.zeros((6, 3))
@@ -52,8 +53,9 @@ def test_planted_feet_give_the_path_back(speed: float, turn: float, yaw0: float)
         p, R, omega = body_pose(t, speed, turn, yaw0)
         stance = tripods[(k // 50) % 2]
         planted = stance.copy()
-        if k > 0 and k % 50 == 0:  # the swing tripod lands below its hips, both are down
+        if k > 0 and k % 50 == 0:  # the swing tripod lands below its hips
             feet_world[stance] = ((R @ MODEL.p_base_foot_stand.T).T + p)[stance]
+        if k > 1 and k % 50 <= 1:  # both tripods down until the landed one counts
             planted[:] = True
         step = odo.update(t, feet_in_body(p, R, feet_world), R, omega, planted)
     truth = mk.frames.rot_z(-yaw_of(R0)) @ (p - p0)

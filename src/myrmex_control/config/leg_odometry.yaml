@@ -4,10 +4,13 @@ leg_odometry:
     odom_frame: odom
     base_frame: base_link
     publish_tf: true
-    slip_speed: 0.02          # m/s from the median velocity of the planted feet: slipping
-    min_contact_force: 2.0    # N on gait/foot_contacts for a stance foot to count as planted
+    slip_speed: 0.1           # m/s from the force-weighted median planted foot: slipping
+    touchdown_samples: 3      # planted samples in a row before a foot's step counts
+    min_feet: 2               # fewest planted feet for a step (fewer: position held)
+    still_speed: 0.02         # m/s, six feet slower in the body: standing still (bias learnt)
+    min_contact_force: 0.0    # N on gait/foot_contacts for a foot in contact to count
     contact_max_age: 0.05     # s
-    swing_wait: 0.1           # s a joint sample waits for the swing set of its stamp
+    input_wait: 0.1           # s a joint sample waits for the swing set, contacts, IMU of its stamp
     imu_max_age: 0.05         # s
     drift_per_metre: 0.03     # stated position stddev gained per metre walked
     position_stddev: 0.001    # m

@@ -6,22 +6,28 @@ body and turned into the world by the IMU attitude:
 
     Δp_odom_base = R_{k-1} p_i(k-1) − R_k p_i(k)
 
-for every foot i planted at both samples (``p_i`` = ``fk(model, q)``, in ``base_link``;
-``R`` = attitude of ``base_link`` in ``odom``). The step is the mean over the planted feet
-whose step agrees with the median step within ``slip_speed · Δt``; a foot further off is
-slipping, or touches the ground elsewhere than at its tip, and is left out of that step.
-Which feet are planted is the caller's decision: the stance set of the gait planner, less
-the feet whose contact estimate reports too little load.
+for every foot i that counts at both samples (``p_i`` = ``fk(model, q)``, in ``base_link``;
+``R`` = attitude of ``base_link`` in ``odom``). Which feet are planted is the caller's
+decision (the stance set of the gait planner, less the feet the contact estimate does not
+have in contact or has slipping); a planted foot counts from its ``touchdown_samples``-th
+planted sample in a row on (a foot still settling after touchdown slides), and only when
+at least ``min_feet`` count: one foot alone is as often a shank on a terrain edge as a
+foot. The step is the mean of the counting feet's steps weighted by their normal force,
+over the feet whose step agrees with the force-weighted median within ``slip_speed · Δt``;
+a foot further off is slipping and left out of that step. With fewer feet the position
+is held. The first sample after :meth:`LegOdometry.reset` (or a gap) takes its planted
+feet as settled: the robot starts standing.
 
 ``odom`` is the frame of the body's first pose with roll and pitch taken out: origin at the
 first ``base_link`` position, z up, x along the first heading. Roll and pitch are the
 IMU's. The heading is, by default (``heading: gyro``), the integral of the yaw rate
 ``ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ`` of the IMU's bias-corrected gyro (trapezoids
 between samples), less a yaw-rate bias learnt whenever the robot stands still on six
-feet (a zero-velocity update: the feet do not move in the body, so the body does not turn;
-first-order filter of time constant ``bias_time``). The fusion's absolute yaw leans on the
-magnetometer and, in the simulator, still turned 16° in the first 3 s after start while
-the body stood still; its bias-corrected gyro still drifted 0.1°/s then
+counting feet, none moving faster than ``still_speed`` in the body (a zero-velocity
+update: the feet do not move in the body, so the body does not turn; first-order filter
+of time constant ``bias_time``). The fusion's absolute yaw
+leans on the magnetometer and, in the simulator, still turned 16° in the first 3 s after
+start while the body stood still; its bias-corrected gyro still drifted 0.1°/s then
 (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
 value instead, for a calibrated magnetometer.
 
@@ -41,7 +47,7 @@ from numpy.typing import NDArray
 
 from myrmex_kinematics.frames import rotation_from_rpy, rpy_from_rotation
 
-__all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'yaw_of']
+__all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'weighted_median', 'yaw_of']
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -57,8 +63,13 @@ class OdometryConfig:
     """Numbers of the odometry.
 
     Attributes:
-        slip_speed: m/s; a planted foot whose velocity differs from the median of the
-            planted feet by more is left out of that step.
+        slip_speed: m/s; a counting foot whose velocity differs from the force-weighted
+            median of the counting feet by more is left out of that step.
+        touchdown_samples: planted samples in a row, both ends of a step included, before
+            a foot's step counts.
+        min_feet: fewest counting feet for a step; with fewer the position is held.
+        still_speed: m/s; six counting feet all moving slower than this in ``base_link``
+            mean the robot stands still (the yaw-rate bias is learnt).
         drift_per_metre: stated position standard deviation gained per metre walked.
         position_stddev: stated position standard deviation at the start, m.
         velocity_stddev: stated standard deviation of the linear velocity, m/s.
@@ -69,7 +80,10 @@ class OdometryConfig:
         heading_drift_per_metre: stated yaw standard deviation gained per metre, rad.
     """
 
-    slip_speed: float = 0.02
+    slip_speed: float = 0.1
+    touchdown_samples: int = 3
+    min_feet: int = 2
+    still_speed: float = 0.02
     drift_per_metre: float = 0.03
     position_stddev: float = 0.001
     velocity_stddev: float = 0.01
@@ -106,6 +120,16 @@ class OdometryStep:
         return config.position_stddev ** 2 + (config.drift_per_metre * self.distance) ** 2
 
 
+def weighted_median(values: FloatArray, weights: FloatArray) -> FloatArray:
+    """Per column, the value at half the total weight of ``values`` (N, 3) sorted by it."""
+    out = np.empty(values.shape[1])
+    for j in range(values.shape[1]):
+        order = np.argsort(values[:, j])
+        cumulative = np.cumsum(weights[order])
+        out[j] = values[order[np.searchsorted(cumulative, 0.5 * cumulative[-1])], j]
+    return out
+
+
 @dataclass
 class LegOdometry:
     """Integrates the body's motion from successive joint samples."""
@@ -123,10 +147,11 @@ class LegOdometry:
         self._yaw = 0.0
         self._yaw_rate = 0.0
         self.yaw_rate_bias = 0.0
+        self._run = np.zeros(6, dtype=np.int64)  # planted samples in a row, per foot
         self._prev: tuple[float, FloatArray, FloatArray, BoolArray] | None = None
 
     def _heading(self, t: float, R_world_base: FloatArray, omega_base: FloatArray,
-                 feet: FloatArray, planted: BoolArray) -> float:
+                 feet: FloatArray, settled: BoolArray) -> float:
         roll, pitch, yaw = rpy_from_rotation(R_world_base)
         if self.config.heading == 'imu':
             if self._yaw0 is None:
@@ -137,8 +162,8 @@ class LegOdometry:
         prev = self._prev
         if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
             dt = t - prev[0]
-            still = (planted.all() and prev[3].all()
-                     and float(np.abs(feet - prev[2]).max()) < self.config.slip_speed * dt)
+            still = (settled.all() and prev[3].all()
+                     and float(np.abs(feet - prev[2]).max()) < self.config.still_speed * dt)
             if still:
                 gain = min(1.0, dt / self.config.bias_time)
                 self.yaw_rate_bias += gain * (rate - self.yaw_rate_bias)
@@ -147,7 +172,8 @@ class LegOdometry:
         return self._yaw
 
     def update(self, t: float, p_base_foot: FloatArray, R_world_base: FloatArray,
-               omega_base: FloatArray, planted: BoolArray) -> OdometryStep:
+               omega_base: FloatArray, planted: BoolArray,
+               force: FloatArray | None = None) -> OdometryStep:
         """One joint sample.
 
         Args:
@@ -155,32 +181,42 @@ class LegOdometry:
             p_base_foot: (6, 3) foot positions in ``base_link`` (``fk`` of the joints), m.
             R_world_base: attitude of ``base_link`` from the IMU (3, 3).
             omega_base: angular velocity of ``base_link`` from the IMU (3,), rad/s.
-            planted: (6,) feet on the ground and loaded at this sample.
+            planted: (6,) feet on the ground, in contact and not slipping, at this sample.
+            force: (6,) normal force on each foot, N, the weights of the feet's steps
+                (``None`` or not finite: equal weights; at least 0.1 N each).
         """
+        cfg = self.config
         feet = np.asarray(p_base_foot, dtype=float).reshape(6, 3)
         planted = np.asarray(planted, dtype=bool).reshape(6) & np.all(np.isfinite(feet), axis=1)
+        prev = self._prev
+        contiguous = prev is not None and 0.0 < t - prev[0] <= cfg.max_dt
+        # A foot planted at the first sample (or after a gap) is taken as settled.
+        self._run = (np.where(planted, self._run + 1, 0) if contiguous
+                     else np.where(planted, cfg.touchdown_samples, 0))
+        settled = self._run >= cfg.touchdown_samples - 1
         roll, pitch, _ = rpy_from_rotation(R_world_base)
         R = rotation_from_rpy(roll, pitch,
-                              self._heading(t, R_world_base, omega_base, feet, planted))
+                              self._heading(t, R_world_base, omega_base, feet, settled))
         used = np.zeros(6, dtype=bool)
         slipped = np.zeros(6, dtype=bool)
         velocity = np.zeros(3)
-        prev = self._prev
-        if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
-            t0, R0, feet0, planted0 = prev
-            both = planted & planted0
-            if np.any(both):
+        if prev is not None and contiguous:
+            t0, R0, feet0, settled0 = prev
+            both = settled & settled0 & (self._run >= cfg.touchdown_samples)
+            if both.sum() >= max(1, cfg.min_feet):
                 steps = (R0 @ feet0[both].T - R @ feet[both].T).T
-                median = np.median(steps, axis=0)
-                tolerance = self.config.slip_speed * (t - t0)
-                agree = np.linalg.norm(steps - median, axis=1) <= tolerance
+                w = (np.ones(len(steps)) if force is None else
+                     np.asarray(force, dtype=float).reshape(6)[both])
+                w = np.where(np.isfinite(w), np.maximum(w, 0.1), 1.0)
+                median = weighted_median(steps, w)
+                agree = np.linalg.norm(steps - median, axis=1) <= cfg.slip_speed * (t - t0)
                 idx = np.flatnonzero(both)
-                used[idx[agree]] = True
                 slipped[idx[~agree]] = True
-                if np.any(agree):
-                    step = steps[agree].mean(axis=0)
+                if agree.sum() >= max(1, cfg.min_feet):
+                    used[idx[agree]] = True
+                    step = np.average(steps[agree], axis=0, weights=w[agree])
                     self.position = self.position + step
                     self.distance += float(np.linalg.norm(step))
                     velocity = R.T @ step / (t - t0)
-        self._prev = (t, R, feet, planted)
+        self._prev = (t, R, feet, settled)
         return OdometryStep(t, self.position.copy(), R, velocity, used, slipped, self.distance)

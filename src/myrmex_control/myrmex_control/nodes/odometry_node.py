@@ -1,16 +1,20 @@
 """``leg_odometry``: rclpy adapter over :class:`myrmex_control.leg_odometry.LegOdometry`.
 
 One odometry step per ``joint_states`` message (sensor-data QoS, history 100), at that
-message's stamp: the feet from ``fk`` of the joints, the attitude from the ``imu/data``
-sample nearest that stamp (sensor-data QoS, history 200; none within ``imu_max_age``: the
-step is refused), the planted feet = the legs not in the ``gait/swing_targets`` set
-(reliable) in force at that stamp (a sample waits up to ``swing_wait`` for it: in the
-simulator's lockstep bursts the planner's set often arrives after the joint sample, and
-taking the latest set instead doubled the drift on terrain A) less, when
-``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg<i>_foot``, effort = normal
-force N) has a sample within ``contact_max_age``, the feet loaded by less than
-``min_contact_force``. Publishes ``odom`` (nav_msgs/Odometry, frame
-``odom_frame``, child ``base_frame``, twist in ``base_frame``, covariances as in
+message's stamp, with the inputs of that stamp: the feet from ``fk`` of the joints; the
+attitude from the ``imu/data`` sample nearest the stamp (sensor-data QoS, history 200;
+none within ``imu_max_age``: the step is refused); the planted feet = the legs not in the
+``gait/swing_targets`` set (reliable) in force at the stamp, less, when
+``gait/foot_contacts`` (sensor_msgs/JointState, names ``leg<i>_foot``, position the
+:class:`myrmex_control.contact.FootContact` code, effort the normal force N) has a sample
+at most ``contact_max_age`` older than the stamp, the feet it has not in contact (air,
+slip, unknown) or loaded by less than ``min_contact_force``; its forces weight the feet.
+In the simulator's lockstep bursts the planner's sets and the fused IMU often arrive after
+the joint sample they belong to, so a sample waits (up to ``input_wait`` of sample time)
+until each of the three streams has a message stamped at or after it: taking the latest
+swing set instead doubled the drift on terrain A, and refusing samples without an IMU
+sample yet lost 163 of 980 steps in a flat run. Publishes ``odom`` (nav_msgs/Odometry,
+frame ``odom_frame``, child ``base_frame``, twist in ``base_frame``, covariances as in
 :mod:`myrmex_control.leg_odometry`) and the same pose on ``tf`` (tf2_msgs/TFMessage), and
 ``/diagnostics`` every ``diagnostics_period``.
 """
@@ -32,6 +36,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
+from myrmex_control.contact import FootContact
 from myrmex_control.leg_odometry import LegOdometry, OdometryConfig, OdometryStep
 from myrmex_control.posture_io import put_joint_positions, stamp_s, swing_mask
 import myrmex_kinematics as mk
@@ -53,14 +58,22 @@ PARAMS = ParamTable([
               'stands still on six feet', range=(0.01, 100.0)),
     ParamSpec('heading_drift_per_metre', 0.035, 'stated yaw standard deviation gained per '
               'metre walked with heading: gyro, rad (0.035 rad = 2 deg)', range=(0.0, 1.0)),
-    ParamSpec('slip_speed', 0.02, 'm/s: a planted foot whose velocity differs from the median '
-              'of the planted feet by more is left out of that step', range=(1e-4, 10.0)),
-    ParamSpec('min_contact_force', 2.0, 'N: a stance foot whose gait/foot_contacts force is '
-              'lower is not planted', range=(0.0, 100.0)),
-    ParamSpec('contact_max_age', 0.05, 's: gait/foot_contacts older than this (from the joint '
-              'sample stamp) are not used', range=(0.0, 10.0)),
-    ParamSpec('swing_wait', 0.1, "s of sample time a joint sample waits for the planner's "
-              'swing set of its stamp before the latest one is used', range=(0.0, 10.0)),
+    ParamSpec('slip_speed', 0.1, 'm/s: a planted foot whose velocity differs from the '
+              'force-weighted median of the planted feet by more is left out of that step',
+              range=(1e-4, 10.0)),
+    ParamSpec('touchdown_samples', 3, 'planted samples in a row (both ends of a step '
+              "included) before a foot's step counts", range=(1, 100)),
+    ParamSpec('min_feet', 2, 'fewest planted feet for a step; with fewer the position is held',
+              range=(1, 6)),
+    ParamSpec('still_speed', 0.02, 'm/s: six counting feet all slower than this in base_link '
+              'mean the robot stands still (the yaw-rate bias is learnt)', range=(1e-4, 10.0)),
+    ParamSpec('min_contact_force', 0.0, 'N: a stance foot in contact whose gait/foot_contacts '
+              'force is lower is not planted', range=(0.0, 100.0)),
+    ParamSpec('contact_max_age', 0.05, 's: the gait/foot_contacts sample used must be at most '
+              'this older than the joint sample stamp', range=(0.0, 10.0)),
+    ParamSpec('input_wait', 0.1, "s of sample time a joint sample waits for the planner's "
+              'swing set, the contacts and imu/data of its stamp before the latest are used',
+              range=(0.0, 10.0)),
     ParamSpec('imu_max_age', 0.05, 's: the imu/data sample used must be this close to the '
               'joint sample stamp', range=(0.001, 10.0)),
     ParamSpec('drift_per_metre', 0.03, 'stated position standard deviation gained per metre '
@@ -79,12 +92,16 @@ JOINT_STATES_DEPTH = 100
 IMU_DEPTH = 200
 IMU_BUFFER = 50  # imu/data samples kept to find the one nearest a joint sample (0.5 s)
 SWING_BUFFER = 50  # gait/swing_targets sets kept to find the one in force at a sample (1 s)
+CONTACTS_BUFFER = 50  # gait/foot_contacts samples kept likewise (1 s at 50 Hz)
 
 
 def config_from(values: Any) -> OdometryConfig:
     return OdometryConfig(heading=str(values['heading']), bias_time=float(values['bias_time']),
                           heading_drift_per_metre=float(values['heading_drift_per_metre']),
                           slip_speed=float(values['slip_speed']),
+                          touchdown_samples=int(values['touchdown_samples']),
+                          min_feet=int(values['min_feet']),
+                          still_speed=float(values['still_speed']),
                           drift_per_metre=float(values['drift_per_metre']),
                           position_stddev=float(values['position_stddev']),
                           velocity_stddev=float(values['velocity_stddev']))
@@ -103,9 +120,10 @@ class LegOdometryNode(Node):
             maxlen=IMU_BUFFER)
         self.swings: deque[tuple[float, np.ndarray]] = deque(maxlen=SWING_BUFFER)
         self.pending: deque[tuple[Header, np.ndarray]] = deque(maxlen=JOINT_STATES_DEPTH)
-        self.contacts: tuple[float, np.ndarray] | None = None
+        self.contacts: deque[tuple[float, np.ndarray, np.ndarray]] = deque(
+            maxlen=CONTACTS_BUFFER)
         self.counts = {'steps': 0, 'refused': 0, 'slipped_feet': 0, 'no_support': 0,
-                       'swing_late': 0}
+                       'inputs_late': 0}
         self.last_refusal = ''
         self.last_rx_ns: int | None = None
         self.last: OdometryStep | None = None
@@ -122,8 +140,7 @@ class LegOdometryNode(Node):
 
         self.create_subscription(Imu, 'imu/data', self.on_imu, sensor(IMU_DEPTH))
         self.create_subscription(JointState, 'gait/swing_targets', self.on_swing, reliable)
-        self.create_subscription(JointState, 'gait/foot_contacts', self.on_contacts,
-                                 sensor(10))
+        self.create_subscription(JointState, 'gait/foot_contacts', self.on_contacts, reliable)
         self.create_subscription(JointState, 'joint_states', self.on_joint_states,
                                  sensor(JOINT_STATES_DEPTH))
         self.create_timer(float(self.params['diagnostics_period']), self.on_diagnostics)
@@ -150,6 +167,7 @@ class LegOdometryNode(Node):
             return
         self.imu.append((stamp_s(msg.header), quat_to_matrix(q / norm), omega,
                          list(msg.orientation_covariance)))
+        self.process()
 
     def on_swing(self, msg: JointState) -> None:
         self.swings.append((stamp_s(msg.header), swing_mask(msg.name)))
@@ -167,12 +185,32 @@ class LegOdometryNode(Node):
 
     def on_contacts(self, msg: JointState) -> None:
         force = np.full(6, math.nan)
-        for name, f in zip(msg.name, msg.effort, strict=False):
+        state = np.full(6, int(FootContact.UNKNOWN))
+        efforts = list(msg.effort) if len(msg.effort) == len(msg.name) else []
+        if len(msg.position) != len(msg.name):
+            self.refuse(f'gait/foot_contacts: {len(msg.name)} names, '
+                        f'{len(msg.position)} states')
+            return
+        for k, name in enumerate(msg.name):
             if name.startswith('leg') and name.endswith('_foot') and name[3:-5].isdigit():
                 i = int(name[3:-5]) - 1
-                if 0 <= i < 6:
-                    force[i] = f
-        self.contacts = (stamp_s(msg.header), force)
+                code = msg.position[k]
+                if 0 <= i < 6 and math.isfinite(code):
+                    state[i] = round(code)
+                    if efforts:
+                        force[i] = efforts[k]
+        self.contacts.append((stamp_s(msg.header), state, force))
+        self.process()
+
+    def contacts_at(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(states, forces) of the last contact sample stamped at or before ``t``, if it is
+        at most ``contact_max_age`` older."""
+        for stamp, state, force in reversed(self.contacts):
+            if stamp <= t + 1e-9:
+                if t - stamp <= float(self.params['contact_max_age']):
+                    return state, force
+                return None
+        return None
 
     def attitude_at(self, t: float) -> tuple[np.ndarray, np.ndarray, list[float]] | None:
         if not self.imu:
@@ -182,14 +220,22 @@ class LegOdometryNode(Node):
             return None
         return R, omega, cov
 
-    def planted(self, t: float, swing: np.ndarray) -> np.ndarray:
+    def planted(self, t: float, swing: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The planted feet at ``t`` and their normal forces (``None``: no contact sample)."""
         stance = ~swing
-        if self.contacts is not None and abs(self.contacts[0] - t) <= float(
-                self.params['contact_max_age']):
-            force = self.contacts[1]
-            loaded = np.isfinite(force) & (force >= float(self.params['min_contact_force']))
-            stance = stance & loaded
-        return stance
+        contacts = self.contacts_at(t)
+        if contacts is None:
+            return stance, None
+        state, force = contacts
+        with np.errstate(invalid='ignore'):
+            loaded = ~(force < float(self.params['min_contact_force']))
+        return stance & (state == int(FootContact.CONTACT)) & loaded, force
+
+    def waiting(self, t: float) -> bool:
+        """Whether an input stream that is running has no message stamped at or after ``t``
+        yet (the planner's swing set, the contacts, the IMU)."""
+        return any(stream and stream[-1][0] < t - 1e-9
+                   for stream in (self.swings, self.contacts, self.imu))
 
     def on_joint_states(self, msg: JointState) -> None:
         self.last_rx_ns = self.get_clock().now().nanoseconds
@@ -204,20 +250,19 @@ class LegOdometryNode(Node):
         self.process()
 
     def process(self) -> None:
-        """Step the odometry on the waiting joint samples, in order, once the planner's swing
-        set for each is known (it may arrive after the sample; the sets are stamped), or once
-        a sample has waited ``swing_wait`` of sample time."""
+        """Step the odometry on the waiting joint samples, in order, once the swing set, the
+        contacts and the IMU of each are known (they may arrive after the sample; all are
+        stamped), or once a sample has waited ``input_wait`` of sample time."""
         while self.pending:
             header, q = self.pending[0]
             t = stamp_s(header)
-            swing = self.swing_at(t)
-            if swing is None:
-                if stamp_s(self.pending[-1][0]) - t < float(self.params['swing_wait']):
+            if self.waiting(t):
+                if stamp_s(self.pending[-1][0]) - t < float(self.params['input_wait']):
                     return
-                swing = self.swings[-1][1]
-                self.counts['swing_late'] += 1
+                self.counts['inputs_late'] += 1
+            swing = self.swing_at(t)
             self.pending.popleft()
-            self.step(header, t, q, swing)
+            self.step(header, t, q, self.swings[-1][1] if swing is None else swing)
 
     def step(self, header: Header, t: float, q: np.ndarray, swing: np.ndarray) -> None:
         attitude = self.attitude_at(t)
@@ -225,7 +270,8 @@ class LegOdometryNode(Node):
             self.refuse(f'no imu/data within {self.params["imu_max_age"]} s of {t:.3f} s')
             return
         R, omega, imu_cov = attitude
-        step = self.odometry.update(t, mk.fk(self.model, q), R, omega, self.planted(t, swing))
+        planted, force = self.planted(t, swing)
+        step = self.odometry.update(t, mk.fk(self.model, q), R, omega, planted, force)
         self.counts['steps'] += 1
         self.counts['slipped_feet'] += int(step.slipped.sum())
         if not step.used.any():
