@@ -22,10 +22,14 @@ feet as settled: the robot starts standing.
 first ``base_link`` position, z up, x along the first heading. Roll and pitch are the
 IMU's. The heading is, by default (``heading: gyro``), the integral of the yaw rate
 ``ψ̇ = (sin φ ω_y + cos φ ω_z) / cos θ`` of the IMU's bias-corrected gyro (trapezoids
-between samples), less a yaw-rate bias learnt whenever the robot stands still on six
-counting feet, none moving faster than ``still_speed`` in the body (a zero-velocity
-update: the feet do not move in the body, so the body does not turn; first-order filter
-of time constant ``bias_time``). The fusion's absolute yaw
+between samples), less a yaw-rate bias learnt whenever the robot stands on six counting
+feet: the rigid motion that best maps the feet of one sample onto the next (least squares,
+in ``base_link``; no foot further than ``rigid_speed · Δt`` from it) is the body's own
+motion over the planted feet, and the gyro's yaw rate less that motion's is its bias
+(first-order filter of time constant ``bias_time``). Requiring the feet to stand still in
+the body instead learnt nothing on terrain A, where the posture controller moves the body
+over its feet while standing: 1.5–2.1°/m heading drift against 0.1–0.6°/m
+(docs/decisions.md). The fusion's absolute yaw
 leans on the magnetometer and, in the simulator, still turned 16° in the first 3 s after
 start while the body stood still; its bias-corrected gyro still drifted 0.1°/s then
 (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
@@ -45,9 +49,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from myrmex_kinematics.frames import rotation_from_rpy, rpy_from_rotation
+from myrmex_kinematics.frames import rotation_from_rpy, rotvec_from_rotation, rpy_from_rotation
 
-__all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'weighted_median', 'yaw_of']
+__all__ = ['LegOdometry', 'OdometryConfig', 'OdometryStep', 'rigid_fit', 'weighted_median',
+           'yaw_of']
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -68,22 +73,23 @@ class OdometryConfig:
         touchdown_samples: planted samples in a row, both ends of a step included, before
             a foot's step counts.
         min_feet: fewest counting feet for a step; with fewer the position is held.
-        still_speed: m/s; six counting feet all moving slower than this in ``base_link``
-            mean the robot stands still (the yaw-rate bias is learnt).
+        rigid_speed: m/s; six counting feet whose motion in ``base_link`` departs from one
+            rigid motion by less than this all stand (the yaw-rate bias is learnt against
+            the yaw rate of that motion).
         drift_per_metre: stated position standard deviation gained per metre walked.
         position_stddev: stated position standard deviation at the start, m.
         velocity_stddev: stated standard deviation of the linear velocity, m/s.
         max_dt: s; a longer gap between samples (or a backwards one) starts the feet over
             without a step.
         heading: ``gyro`` (integrated yaw rate) or ``imu`` (the IMU's yaw).
-        bias_time: s, time constant of the yaw-rate bias learnt while standing still.
+        bias_time: s, time constant of the yaw-rate bias learnt while standing on six feet.
         heading_drift_per_metre: stated yaw standard deviation gained per metre, rad.
     """
 
-    slip_speed: float = 0.1
+    slip_speed: float = 0.2
     touchdown_samples: int = 3
     min_feet: int = 2
-    still_speed: float = 0.02
+    rigid_speed: float = 0.05
     drift_per_metre: float = 0.03
     position_stddev: float = 0.001
     velocity_stddev: float = 0.01
@@ -118,6 +124,16 @@ class OdometryStep:
     def position_variance(self, config: OdometryConfig) -> float:
         """Stated variance (m²) of each position coordinate."""
         return config.position_stddev ** 2 + (config.drift_per_metre * self.distance) ** 2
+
+
+def rigid_fit(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least-squares rotation R and translation t with ``b ≈ a Rᵀ + t`` (Kabsch), for
+    point sets ``a`` and ``b`` (N, 3), N ≥ 3."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    U, _, Vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(Vt.T @ U.T))
+    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    return R, cb - ca @ R.T
 
 
 def weighted_median(values: FloatArray, weights: FloatArray) -> FloatArray:
@@ -162,11 +178,15 @@ class LegOdometry:
         prev = self._prev
         if prev is not None and 0.0 < t - prev[0] <= self.config.max_dt:
             dt = t - prev[0]
-            still = (settled.all() and prev[3].all()
-                     and float(np.abs(feet - prev[2]).max()) < self.config.still_speed * dt)
-            if still:
-                gain = min(1.0, dt / self.config.bias_time)
-                self.yaw_rate_bias += gain * (rate - self.yaw_rate_bias)
+            if settled.all() and prev[3].all():
+                Rk, tk = rigid_fit(prev[2], feet)
+                residual = float(np.linalg.norm(prev[2] @ Rk.T + tk - feet, axis=1).max())
+                if residual < self.config.rigid_speed * dt:
+                    w_feet = -rotvec_from_rotation(Rk) / dt
+                    feet_rate = (math.sin(roll) * w_feet[1]
+                                 + math.cos(roll) * w_feet[2]) / math.cos(pitch)
+                    gain = min(1.0, dt / self.config.bias_time)
+                    self.yaw_rate_bias += gain * (rate - feet_rate - self.yaw_rate_bias)
             self._yaw += (0.5 * (self._yaw_rate + rate) - self.yaw_rate_bias) * dt
         self._yaw_rate = rate
         return self._yaw

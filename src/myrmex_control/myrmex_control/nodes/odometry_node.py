@@ -55,20 +55,21 @@ PARAMS = ParamTable([
               'IMU yaw, for a calibrated magnetometer)', choices=('gyro', 'imu'),
               read_only=True),
     ParamSpec('bias_time', 0.5, 's: time constant of the yaw-rate bias learnt while the robot '
-              'stands still on six feet', range=(0.01, 100.0)),
+              'stands on six feet', range=(0.01, 100.0)),
     ParamSpec('heading_drift_per_metre', 0.035, 'stated yaw standard deviation gained per '
               'metre walked with heading: gyro, rad (0.035 rad = 2 deg)', range=(0.0, 1.0)),
-    ParamSpec('slip_speed', 0.1, 'm/s: a planted foot whose velocity differs from the '
+    ParamSpec('slip_speed', 0.2, 'm/s: a planted foot whose velocity differs from the '
               'force-weighted median of the planted feet by more is left out of that step',
               range=(1e-4, 10.0)),
     ParamSpec('touchdown_samples', 3, 'planted samples in a row (both ends of a step '
               "included) before a foot's step counts", range=(1, 100)),
     ParamSpec('min_feet', 2, 'fewest planted feet for a step; with fewer the position is held',
               range=(1, 6)),
-    ParamSpec('still_speed', 0.02, 'm/s: six counting feet all slower than this in base_link '
-              'mean the robot stands still (the yaw-rate bias is learnt)', range=(1e-4, 10.0)),
+    ParamSpec('rigid_speed', 0.05, 'm/s: six counting feet within this of one rigid motion in '
+              'base_link stand; the yaw-rate bias is learnt against that motion\'s yaw rate',
+              range=(1e-4, 10.0)),
     ParamSpec('min_contact_force', 0.0, 'N: a stance foot in contact whose gait/foot_contacts '
-              'force is lower is not planted', range=(0.0, 100.0)),
+              'force is lower is not planted (0: no threshold)', range=(0.0, 100.0)),
     ParamSpec('contact_max_age', 0.05, 's: the gait/foot_contacts sample used must be at most '
               'this older than the joint sample stamp', range=(0.0, 10.0)),
     ParamSpec('input_wait', 0.1, "s of sample time a joint sample waits for the planner's "
@@ -101,7 +102,7 @@ def config_from(values: Any) -> OdometryConfig:
                           slip_speed=float(values['slip_speed']),
                           touchdown_samples=int(values['touchdown_samples']),
                           min_feet=int(values['min_feet']),
-                          still_speed=float(values['still_speed']),
+                          rigid_speed=float(values['rigid_speed']),
                           drift_per_metre=float(values['drift_per_metre']),
                           position_stddev=float(values['position_stddev']),
                           velocity_stddev=float(values['velocity_stddev']))
@@ -227,8 +228,9 @@ class LegOdometryNode(Node):
         if contacts is None:
             return stance, None
         state, force = contacts
+        threshold = float(self.params['min_contact_force'])
         with np.errstate(invalid='ignore'):
-            loaded = ~(force < float(self.params['min_contact_force']))
+            loaded = ~(force < threshold) if threshold > 0.0 else np.ones(6, dtype=bool)
         return stance & (state == int(FootContact.CONTACT)) & loaded, force
 
     def waiting(self, t: float) -> bool:
