@@ -123,3 +123,66 @@ def test_a_gyro_bias_is_learnt_while_standing() -> None:
                           np.ones(6, bool))
     assert abs(odo.yaw_rate_bias - 0.01) < 1e-6
     assert abs(yaw_of(step.rotation)) < 0.01 * 0.5 * 1.1
+
+
+def test_one_counting_foot_alone_holds_the_position() -> None:
+    """With ``min_feet`` 2 a step needs two counting feet: one alone (as often a shank on a
+    terrain edge as a foot) holds the position; once a second one counts it moves again."""
+    odo = LegOdometry(OdometryConfig(min_feet=2, touchdown_samples=3))
+    R = np.eye(3)
+    one = np.array([1, 0, 0, 0, 0, 0], bool)
+    two = np.array([1, 0, 1, 0, 0, 0], bool)
+    positions = []
+    for k in range(5):
+        feet = MODEL.p_base_foot_stand - [0.001 * k, 0, 0]
+        step = odo.update(0.01 * k, feet, R, ZERO, one if k == 0 else two)
+        positions.append(step.position[0])
+    # Leg 3 lands at sample 1 and counts from sample 3 on: steps 0-1 and 1-2 are held.
+    assert np.allclose(positions, [0.0, 0.0, 0.0, 0.001, 0.002])
+
+
+def test_a_landed_foot_counts_from_its_third_planted_sample() -> None:
+    """A foot that lands counts once it has been planted for ``touchdown_samples`` samples
+    in a row: its settling motion before does not reach the position."""
+    odo = LegOdometry(OdometryConfig(touchdown_samples=3, slip_speed=10.0))
+    R = np.eye(3)
+    stance = np.array([1, 0, 1, 0, 1, 0], bool)
+    odo.update(0.0, MODEL.p_base_foot_stand, R, ZERO, stance)
+    used = []
+    for k in range(1, 6):
+        feet = MODEL.p_base_foot_stand.copy()
+        feet[1, 0] -= 0.01 * k  # leg 2 lands at sample 1 and slides 1 cm per sample
+        used.append(bool(odo.update(0.01 * k, feet, R, ZERO, np.ones(6, bool)).used[1]))
+    assert used == [False, False, True, True, True]
+
+
+def test_feet_are_weighted_by_their_normal_force() -> None:
+    """Two feet whose steps differ by less than the slip gate: the step is their mean
+    weighted by the normal forces."""
+    odo = LegOdometry(OdometryConfig(slip_speed=1.0))
+    R = np.eye(3)
+    planted = np.array([1, 0, 0, 1, 0, 0], bool)
+    force = np.array([30.0, 0.0, 0.0, 10.0, 0.0, 0.0])
+    odo.update(0.0, MODEL.p_base_foot_stand, R, ZERO, planted, force)
+    feet = MODEL.p_base_foot_stand.copy()
+    feet[0, 0] -= 0.004
+    feet[3, 0] -= 0.002
+    step = odo.update(0.01, feet, R, ZERO, planted, force)
+    assert abs(step.position[0] - (30 * 0.004 + 10 * 0.002) / 40) < 1e-12
+
+
+def test_the_yaw_bias_is_learnt_against_the_feet_while_the_body_turns_over_them() -> None:
+    """Standing on six feet while the body yaws to and fro over them (as the posture
+    controller moves it on uneven ground), with a 0.01 rad/s gyro bias: the bias is learnt
+    from the gyro less the yaw rate of the feet's rigid motion, not the gyro's whole rate."""
+    odo = LegOdometry(OdometryConfig(bias_time=0.5))
+    feet_world = MODEL.p_base_foot_stand + np.array([0.0, 0.0, 0.1])
+    for k in range(501):
+        t = 0.01 * k
+        yaw, rate = 0.05 * math.sin(2 * t), 0.1 * math.cos(2 * t)
+        R = mk.rotation_from_rpy(0.0, 0.0, yaw)
+        feet = feet_in_body(np.array([0.0, 0.0, 0.1]), R, feet_world)
+        step = odo.update(t, feet, R, np.array([0.0, 0.0, rate + 0.01]), np.ones(6, bool))
+    assert abs(odo.yaw_rate_bias - 0.01) < 1e-3
+    # The heading is off by about the bias's first time constant's worth (5 mrad).
+    assert abs(yaw_of(step.rotation) - 0.05 * math.sin(2 * 5.0)) < 0.01 * 0.5 * 1.25

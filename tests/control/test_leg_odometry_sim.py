@@ -3,8 +3,11 @@ of the run: every topic, /tf and /tf_static included, decodes with rosbags and w
 mcap-ros2-support.
 
 The experiments' graph (sim in lockstep, imu_fusion, gait_planner, posture_controller,
-description_publisher, state_publisher, leg_odometry, the bag recorder) walks 0.5 m at
-0.06 m/s; ``odom`` is compared with ``sim/ground_truth`` expressed in the start pose.
+description_publisher, state_publisher, leg_odometry, the bag recorder) stands for
+``SETTLE`` s and walks 0.5 m at 0.06 m/s; ``odom`` is compared with ``sim/ground_truth``
+expressed in the start pose. The odometry learns its yaw-rate bias while the robot stands:
+under load the node's subscriptions matched up to 1.4 s of sim time after the simulator's,
+so the robot stands 3 s (with 1 s, one flat run learnt nothing: 3.5°/m).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from myrmex_bringup.experiments.spec import Setpoint, walk
 from myrmex_kinematics.frames import rot_z
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
-SETTLE = 1.0
+SETTLE = 3.0
 # The terrain case walks its 0.5 m on the patch itself, not on the flat run-up before it.
 ON_PATCH = {'terrain_start': 0.0}
 DISTANCE = 0.5
@@ -109,35 +112,24 @@ def check_every_topic_decodes(bag: Path) -> set[str]:
     return set(counts)
 
 
-ODOMETRY_TARGET_MISSED = pytest.mark.xfail(
-    strict=False,
-    reason='issue 19 target not met since the contact-aware gait landed: flat-ground drift '
-           "4.0, 4.5, 4.5 and 6.6 % over 0.46 m in four runs against the issue's 3 % (this "
-           'test: 4 %); terrain A 17 % in one run (this test: 8 %)')
-
-
-@ODOMETRY_TARGET_MISSED
 def test_odometry_drift_on_flat_ground_and_the_bag_decodes(
         tmp_path: Path, ros_domain: int, record_property: Any) -> None:
     bag = run_walk(tmp_path, ros_domain, 'flat')
     numbers = drift(bag)
     record_property('odometry_flat', numbers)
     assert numbers['distance_m'] > 0.4
-    # The issue's target is 3 %: measured 1.9, 2.4, 2.8, 3.2 and 3.3 % in five runs; the samples
-    # where every planted foot is refused as slipping lose about 1 % (docs/decisions.md).
-    assert numbers['final_pct'] <= 4.0 and numbers['worst_pct'] <= 5.0
+    # The issue's targets: 3 % of the distance walked (at every sample), 2 deg per metre.
+    assert numbers['worst_pct'] <= 3.0
     assert numbers['heading_deg_per_m'] <= 2.0
     topics = check_every_topic_decodes(bag)
     assert {'/tf', '/tf_static', '/robot_description', '/odom'} <= topics
 
 
-@ODOMETRY_TARGET_MISSED
 def test_odometry_drift_on_terrain_a(tmp_path: Path, ros_domain: int,
                                     record_property: Any) -> None:
     numbers = drift(run_walk(tmp_path, ros_domain, 'table2_A'))
     record_property('odometry_terrain_a', numbers)
     assert numbers['distance_m'] > 0.2
+    # The issue's targets: 8 % of the distance walked, 2 deg per metre.
     assert numbers['final_pct'] <= 8.0
-    # The issue's 2 deg/m holds on flat ground; on terrain A the integrated gyro heading
-    # measured 0.5, 1.0, 1.7, 1.9, 2.0 and 3.2 deg/m in six runs (docs/decisions.md).
-    assert numbers['heading_deg_per_m'] <= 4.0
+    assert numbers['heading_deg_per_m'] <= 2.0

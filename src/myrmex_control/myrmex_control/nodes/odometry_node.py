@@ -62,7 +62,7 @@ PARAMS = ParamTable([
               'force-weighted median of the planted feet by more is left out of that step',
               range=(1e-4, 10.0)),
     ParamSpec('touchdown_samples', 3, 'planted samples in a row (both ends of a step '
-              "included) before a foot's step counts", range=(1, 100)),
+              "included) before a foot's step counts", range=(2, 100)),
     ParamSpec('min_feet', 2, 'fewest planted feet for a step; with fewer the position is held',
               range=(1, 6)),
     ParamSpec('rigid_speed', 0.05, 'm/s: six counting feet within this of one rigid motion in '
