@@ -66,7 +66,7 @@ PARAMS = ParamTable([
     ParamSpec('min_feet', 2, 'fewest planted feet for a step; with fewer the position is held',
               range=(1, 6)),
     ParamSpec('rigid_speed', 0.05, 'm/s: six counting feet within this of one rigid motion in '
-              'base_link stand; the yaw-rate bias is learnt against that motion\'s yaw rate',
+              "base_link stand; the yaw-rate bias is learnt against that motion's yaw rate",
               range=(1e-4, 10.0)),
     ParamSpec('min_contact_force', 0.0, 'N: a stance foot in contact whose gait/foot_contacts '
               'force is lower is not planted (0: no threshold)', range=(0.0, 100.0)),
