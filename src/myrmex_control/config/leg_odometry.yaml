@@ -10,7 +10,7 @@ leg_odometry:
     rigid_speed: 0.05         # m/s, six feet within this of one rigid motion: yaw bias learnt
     min_contact_force: 0.0    # N on gait/foot_contacts for a foot in contact to count (0: none)
     contact_max_age: 0.05     # s
-    input_wait: 0.1           # s a joint sample waits for the swing set, contacts, IMU of its stamp
+    input_wait: 0.5           # s a joint sample waits for the swing set, contacts, IMU of its stamp
     imu_max_age: 0.05         # s
     drift_per_metre: 0.03     # stated position stddev gained per metre walked
     position_stddev: 0.001    # m

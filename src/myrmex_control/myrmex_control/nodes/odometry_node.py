@@ -72,7 +72,7 @@ PARAMS = ParamTable([
               'force is lower is not planted (0: no threshold)', range=(0.0, 100.0)),
     ParamSpec('contact_max_age', 0.05, 's: the gait/foot_contacts sample used must be at most '
               'this older than the joint sample stamp', range=(0.0, 10.0)),
-    ParamSpec('input_wait', 0.1, "s of sample time a joint sample waits for the planner's "
+    ParamSpec('input_wait', 0.5, "s of sample time a joint sample waits for the planner's "
               'swing set, the contacts and imu/data of its stamp before the latest are used',
               range=(0.0, 10.0)),
     ParamSpec('imu_max_age', 0.05, 's: the imu/data sample used must be this close to the '
