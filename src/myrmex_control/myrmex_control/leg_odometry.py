@@ -28,11 +28,10 @@ in ``base_link``; no foot further than ``rigid_speed · Δt`` from it) is the bo
 motion over the planted feet, and the gyro's yaw rate less that motion's is its bias
 (first-order filter of time constant ``bias_time``). Requiring the feet to stand still in
 the body instead learnt nothing on terrain A, where the posture controller moves the body
-over its feet while standing: 1.5–2.1°/m heading drift against 0.1–0.6°/m
-(docs/decisions.md). The fusion's absolute yaw
-leans on the magnetometer and, in the simulator, still turned 16° in the first 3 s after
-start while the body stood still; its bias-corrected gyro still drifted 0.1°/s then
-(docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
+over its feet while standing: 1.8–2.2°/m heading drift against 0.1–0.6°/m. The
+fusion's absolute yaw leans on the magnetometer and, in the simulator, still turned 16°
+in the first 3 s after start while the body stood still; its bias-corrected gyro still
+drifted 0.1°/s then (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
 value instead, for a calibrated magnetometer.
 
 Covariance (stated, not estimated): position standard deviation
