@@ -31,8 +31,8 @@ the body instead learnt nothing on terrain A, where the posture controller moves
 over its feet while standing: 1.8–2.2°/m heading drift against 0.1–0.6°/m. The
 fusion's absolute yaw leans on the magnetometer and, in the simulator, still turned 16°
 in the first 3 s after start while the body stood still; its bias-corrected gyro still
-drifted 0.1°/s then (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's yaw less its first
-value instead, for a calibrated magnetometer.
+drifted 0.1°/s then (docs/decisions.md, *Leg odometry*). ``heading: imu`` takes the IMU's
+yaw less its first value instead, for a calibrated magnetometer.
 
 Covariance (stated, not estimated): position standard deviation
 ``sqrt(σ0² + (drift_per_metre · s)²)`` on x, y and z, with ``s`` the path length so far;
