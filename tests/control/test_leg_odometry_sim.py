@@ -133,10 +133,10 @@ def test_odometry_drift_on_flat_ground_and_the_bag_decodes(
 
 @pytest.mark.xfail(
     strict=False,
-    reason='issue 19 terrain-A target met in 5 of 7 graph runs: 1.3, 2.0, 3.2, 4.9, 6.7, 8.6 '
-           'and 15.9 % of the distance (median 4.9 %); in the worst the robot slid 2.3 cm back '
-           'off a block with every foot slipping, which leg odometry cannot see '
-           '(docs/decisions.md)')
+    reason='issue 19 terrain-A target met in 8 of 10 graph runs: 0.5, 1.3, 2.0, 2.5, 2.5, '
+           '3.2, 4.9, 6.7, 8.6 and 15.9 % of the distance (median 2.9 %); in the worst the '
+           'robot slid 2.3 cm back off a block with every foot slipping, which leg odometry '
+           'cannot see (docs/decisions.md)')
 def test_odometry_drift_on_terrain_a(tmp_path: Path, ros_domain: int,
                                     record_property: Any) -> None:
     numbers = drift(run_walk(tmp_path, ros_domain, 'table2_A'))
