@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from dataclasses import dataclass
+import os
 import random
 import signal
 import sys
-import threading
+from types import FrameType
 from typing import Any
 
 __all__ = ['FAULT_KINDS', 'Fault', 'parse_fault', 'serve_until_signalled']
@@ -81,12 +82,20 @@ def parse_fault(text: str) -> Fault:
     return Fault(kind, **kwargs)  # type: ignore[arg-type]
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def serve_until_signalled(emulator: Any, fault_texts: Sequence[str],
                           parser: argparse.ArgumentParser) -> int:
     """Run an emulator from its command line until SIGINT or SIGTERM; return the exit code.
 
     Injects the ``--fault`` options (a bad one is a usage error), starts the emulator,
     prints the pty path it serves on standard output and stops it on a signal.
+
+    The signal is read from a wakeup pipe, not acted on in a Python handler: a handler runs
+    between any two bytecodes of the main thread, and one that sets a ``threading.Event``
+    while that thread holds the Event's lock (inside ``Event.wait``) deadlocks, which left
+    the emulator running for good after the kernel's SIGTERM of a killed launcher.
     """
     try:
         for text in fault_texts:
@@ -94,13 +103,25 @@ def serve_until_signalled(emulator: Any, fault_texts: Sequence[str],
     except ValueError as exc:
         emulator.stop()
         parser.error(str(exc))
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    signal.signal(signal.SIGINT, lambda *_: done.set())
-    emulator.start()
-    sys.stdout.write(emulator.path + '\n')
-    sys.stdout.flush()
-    while not done.wait(0.5):
-        pass
-    emulator.stop()
+    wakeup, notify = os.pipe()
+    os.set_blocking(notify, False)
+    previous_fd = signal.set_wakeup_fd(notify, warn_on_full_buffer=False)
+    previous = {sig: signal.signal(sig, _ignore) for sig in STOP_SIGNALS}
+    try:
+        emulator.start()
+        sys.stdout.write(emulator.path + '\n')
+        sys.stdout.flush()
+        while not set(os.read(wakeup, 64)) & set(STOP_SIGNALS):
+            pass
+    finally:
+        emulator.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        signal.set_wakeup_fd(previous_fd)
+        os.close(wakeup)
+        os.close(notify)
     return 0
+
+
+def _ignore(signum: int, frame: FrameType | None) -> None:
+    """The Python side of a stop signal: nothing (the wakeup pipe carries it)."""
