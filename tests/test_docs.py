@@ -23,7 +23,6 @@ import shlex
 from typing import Any
 
 import pytest
-import yaml
 
 from support.params import PARAM_TABLES, param_table
 
@@ -32,7 +31,6 @@ DOCS = sorted({*REPO.glob('*.md'), *REPO.glob('docs/**/*.md'), *REPO.glob('src/*
                *REPO.glob('src/*/docs/**/*.md'), *REPO.glob('docker/*.md')})
 PROJECT_COMMANDS = ('make', 'myrmex_launch', 'experiments', 'myrmex_bag', 'posture_rerun',
                     'ros2', 'generate_urdf', 'python', 'scripts/rosenv')
-ROS_PARAMETERS = ('use_sim_time',)
 MENTION = 'mention: '  # an inline code span: required arguments may be left out
 PLACEHOLDER = re.compile(r'^(<.*>|[A-Z][A-Z0-9_]*|\.\.\.|…|X|N)$')
 
@@ -114,17 +112,21 @@ def _parse_with(parse: Callable[[list[str]], Any], argv: list[str]) -> Any:
 
 
 def _check_override(text: str) -> None:
-    node, _, rest = text.partition(':')
-    param, _, value = rest.partition(':=')
+    """As ``myrmex_launch`` checks it (``myrmex_bringup.overrides``); a placeholder value is
+    checked for its parameter's name only."""
+    from myrmex_bringup.graph import parse_override
+    from myrmex_bringup.overrides import NODE_PARAMETERS, check_node_values
+
+    node, param, value = parse_override(text)
     assert node in PARAM_TABLES, f'{node!r} is not a node of the graph'
-    if param in ROS_PARAMETERS:  # declared by rclpy itself on every node
-        assert yaml.safe_load(value) in (True, False), f'{param} takes true or false'
+    if _is_placeholder(text):
+        assert param in {s.name for s in param_table(node)} | set(NODE_PARAMETERS), (
+            f'{node} has no parameter {param!r}')
         return
-    table = param_table(node)
-    assert param in {s.name for s in table}, f'{node} has no parameter {param!r}'
-    if not _is_placeholder(value):
-        errors = table[param].check(yaml.safe_load(value))
-        assert not errors, errors
+    try:
+        check_node_values(node, {param: value})
+    except ValueError as exc:
+        raise AssertionError(str(exc)) from None
 
 
 def _check_scenario(name: str) -> None:

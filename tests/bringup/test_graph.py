@@ -53,6 +53,46 @@ def test_overrides_win_and_unknown_nodes_are_refused() -> None:
         build_graph('real', overrides={'sim': {'seed': 3}})
 
 
+@pytest.mark.parametrize(('overrides', 'message'), [
+    ({'sim': {'step_height': 5.0}},
+     'sim:step_height:=5.0 refused: step_height takes a float in [0.001, 0.2], not 5.0'),
+    ({'sim': {'step_height': 'high'}},
+     "sim:step_height:=high refused: step_height takes a float in [0.001, 0.2], not 'high'"),
+    ({'sim': {'seed': 1.5}},
+     'sim:seed:=1.5 refused: seed takes an int in [0, 2147483647], not 1.5'),
+    ({'sim': {'step_heigth': 0.05}},
+     "sim:step_heigth:=0.05 refused: sim has no parameter 'step_heigth' (did you mean "
+     'step_height?)'),
+    ({'gait_planner': {'swing_mode': 'fast'}},
+     "gait_planner:swing_mode:=fast refused: swing_mode takes a str, one of paper, reactive, "
+     "not 'fast'"),
+    ({'posture_controller': {'use_sim_time': 1}},
+     'posture_controller:use_sim_time:=1 refused: use_sim_time takes a bool, not 1'),
+    ({'imu_fusion': {'accel_gate_high': 0.05}},
+     'imu_fusion:accel_gate_high:=0.05 refused: accel_gate_high: 0.05 must be greater than '
+     'accel_gate_low (0.1)'),
+    ({'sim': {'lockstep_period': 0.0013}},
+     'sim:lockstep_period:=0.0013 refused: lockstep_period: 0.0013 s must be a whole number of '
+     'physics steps (1/400 s)'),
+])
+def test_override_values_are_checked_against_the_node_table_before_anything_starts(
+        overrides: dict[str, dict[str, object]], message: str) -> None:
+    with pytest.raises(ValueError) as refused:
+        build_graph('sim', scenario='step', overrides=overrides)
+    assert str(refused.value) == message
+
+
+def test_read_only_parameters_take_a_start_up_override_and_emulators_take_none() -> None:
+    nodes = {n.name: n for n in build_graph('sim', overrides={
+        'sim': {'scenario': 'step', 'step_height': 0.1},
+        'posture_controller': {'period': 0.05}})}
+    assert nodes['sim'].parameters['step_height'] == 0.1
+    assert nodes['posture_controller'].parameters['period'] == 0.05
+    with pytest.raises(ValueError, match=r'^servo_emulator:rate:=3 refused: servo_emulator is '
+                                         r'not a ROS node and takes no parameters$'):
+        build_graph('emulated', overrides={'servo_emulator': {'rate': 3}})
+
+
 def test_the_scenario_is_checked_before_anything_starts_and_an_experiment_named() -> None:
     assert scenario_names() == SCENARIOS
     with pytest.raises(ValueError, match=r"'terrain_a' is an experiment \(run it with "

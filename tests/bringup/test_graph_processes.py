@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from dataclasses import replace
 import io
 import os
 from pathlib import Path
@@ -136,12 +137,52 @@ def test_scenarios_and_experiments_are_listed_and_checked_before_anything_starts
     assert 'started' not in refused.stdout
 
 
-def test_launcher_stops_the_graph_and_fails_when_a_node_rejects_its_parameters(
+def test_the_graph_stops_and_names_the_node_when_a_node_rejects_its_parameters(
         ros_domain: int) -> None:
-    result = _launch('--duration', '30', 'sim:physics_rate:=-5.0', domain=ros_domain)
-    assert result.returncode == 1, result.stdout + result.stderr
-    assert 'physics_rate' in result.stdout
-    assert "node 'sim' exited with code" in result.stdout
+    # build_graph refuses such an override before anything starts; a node handed one anyway
+    # (a NodeLaunch made by hand) still refuses it, and its death stops the graph.
+    nodes = [replace(n, parameters={**n.parameters, 'physics_rate': -5.0})
+             if n.name == 'sim' else n for n in build_graph('sim')]
+    log = io.StringIO()
+    with Launcher(nodes, domain_id=ros_domain, output=log) as launcher, \
+            pytest.raises(NodeDiedError, match=r"node 'sim' exited with code 1"):
+        launcher.wait(60.0)
+    assert 'physics_rate' in log.getvalue()
+
+
+def test_launcher_command_stops_the_graph_and_fails_when_a_node_dies(ros_domain: int) -> None:
+    command = [str(find_executable('myrmex_bringup', 'myrmex_launch')), '--hardware',
+               'emulated', '--no-control']
+    launcher = subprocess.Popen(command, env=node_env(ros_domain), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert launcher.stdout is not None
+        for line in launcher.stdout:
+            match = re.search(r'started imu_driver \(pid (\d+)\)', line)
+            if match:
+                os.kill(int(match[1]), signal.SIGKILL)
+                break
+        output, _ = launcher.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(launcher.pid, signal.SIGKILL)
+        launcher.wait()
+    assert launcher.returncode == 1, output
+    assert "node 'imu_driver' exited with signal SIGKILL; stopping the graph" in output
+    stopped = output.rsplit('stopped: ', 1)[1]
+    assert 'imu_emulator code 0' in stopped and 'imu_driver signal SIGKILL' in stopped
+
+
+def test_launcher_refuses_an_override_value_its_node_would_refuse_before_anything_starts(
+        ros_domain: int) -> None:
+    for args in (('--list',), ('--duration', '30')):
+        result = _launch(*args, '--scenario', 'step', 'sim:step_height:=5.0',
+                         domain=ros_domain)
+        assert result.returncode == 2
+        lines = [x for x in result.stderr.splitlines() if not x.startswith('pybullet build')]
+        assert lines == ['myrmex_launch: sim:step_height:=5.0 refused: step_height takes a '
+                         'float in [0.001, 0.2], not 5.0']
+        assert result.stdout == ''
 
 
 def test_launcher_refuses_overrides_for_nodes_outside_the_graph(ros_domain: int) -> None:

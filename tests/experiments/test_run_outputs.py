@@ -91,16 +91,39 @@ def test_two_demos_at_once_write_their_own_folders_and_bags_every_reader_decodes
 
 def test_a_failed_run_says_so_lists_nothing_and_exits_non_zero(
         tmp_path: Path, ros_domain: int) -> None:
-    # A control period outside the controller's range: posture_controller refuses to start.
-    process = _start(['experiments', 'demo', '--duration', '1', '--period', '0.6',
-                      '--output', 'output', '--domain-id', str(ros_domain)], None, tmp_path)
-    out = _finish(process)
+    # The simulator dies while the run waits for the graph: the run fails.
+    process = _start(['experiments', 'demo', '--duration', '1', '--output', 'output',
+                      '--domain-id', str(ros_domain)], None, tmp_path)
+    assert process.stdout is not None
+    seen = ''
+    while 'waiting for' not in seen:
+        line = process.stdout.readline()
+        assert line, seen
+        seen += line
+    folder = Path(FOLDER.search(seen).group(1))  # type: ignore[union-attr]
+    started = re.search(r'started sim \(pid (\d+)\)', (folder / 'control.log').read_text())
+    assert started, seen
+    os.kill(int(started[1]), signal.SIGKILL)
+    out = seen + _finish(process)
     assert process.returncode == 1, out
-    assert 'demo FAILED: node' in out and 'posture_controller' in out, out
+    assert "demo FAILED: node 'sim' exited with signal SIGKILL" in out, out
     assert 'wrote ' not in out
-    folder = Path(FOLDER.search(out).group(1))  # type: ignore[union-attr]
     assert 'failed' in (folder / 'INCOMPLETE.txt').read_text()
     assert not (tmp_path / 'output' / 'demo' / 'latest').exists()
+
+
+def test_a_period_the_controller_would_refuse_is_refused_before_anything_starts(
+        tmp_path: Path) -> None:
+    for period, message in (('0.6', 'posture_controller:period:=0.6 refused: period takes a '
+                                     'float in [0.001, 0.5], not 0.6'),
+                            ('0.0013', 'sim:lockstep_period:=0.0013 refused: lockstep_period: '
+                                       '0.0013 s must be a whole number of physics steps')):
+        process = _start(['experiments', 'demo', '--period', period, '--output', 'output'],
+                         None, tmp_path)
+        out = _finish(process, 60.0)
+        assert process.returncode == 2, out
+        assert f'experiments: --period {period}: {message}' in out
+        assert not (tmp_path / 'output').exists()
 
 
 #: Per stage, the line of output after which Ctrl-C comes: the run folder made (the graph

@@ -28,6 +28,7 @@ import tempfile
 from typing import Any
 
 from myrmex_bringup.env import resolve_domain_id
+from myrmex_bringup.overrides import check_overrides
 
 __all__ = [
     'CONTROL_NODES',
@@ -219,8 +220,8 @@ def build_graph(
             the launcher's); it names the emulated links' folder.
 
     Raises:
-        ValueError: unknown hardware or scenario, or an override for a node not in the graph
-            (or a ``sim:scenario`` override that is not a scenario).
+        ValueError: unknown hardware or scenario, an override for a node not in the graph, or
+            one its node cannot take (:func:`myrmex_bringup.overrides.check_overrides`).
     """
     sim_time = (hardware == 'sim') if use_sim_time is None else use_sim_time
     sim_parameters: dict[str, Any] = {}
@@ -262,6 +263,7 @@ def build_graph(
         result.append(NodeLaunch(node.package, node.executable, node.name, node.config,
                                  parameters, node.remappings, node.arguments, node.ros,
                                  node.ready_path))
+    check_overrides(result, overrides)
     return result
 
 

@@ -53,6 +53,24 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     finite: bool = True
 
+    def allowed(self) -> str:
+        """The values this parameter takes, in words: ``'a float in [0.0, 0.2]'``."""
+        is_list = isinstance(self.default, list)
+        sample = self.default[0] if isinstance(self.default, list) and self.default \
+            else self.default
+        kind = type(sample).__name__
+        if is_list:
+            text, each = (f'a list of {kind}' if self.default else 'a list'), ', each'
+        else:
+            text, each = ('an int' if kind == 'int' else f'a {kind}'), ''
+        if self.choices is not None:
+            return f'{text}{each or ","} one of {", ".join(self.choices)}'
+        if self.range is not None and kind in ('int', 'float'):
+            return f'{text}{each} in [{self.range[0]}, {self.range[1]}]'
+        if kind == 'float' and self.finite:
+            return f'{text}, each finite' if is_list else 'a finite float'
+        return text
+
     def check(self, value: Any) -> list[str]:
         """Return the reasons ``value`` is not acceptable for this parameter (empty if valid)."""
         errors: list[str] = []

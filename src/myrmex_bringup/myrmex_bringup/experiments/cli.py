@@ -225,6 +225,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.duration is not None and args.duration <= 0:
         sys.stderr.write('experiments: --duration must be > 0\n')
         return 2
+    if args.period is not None:
+        from myrmex_bringup.overrides import check_node_values
+
+        try:  # the controller's period, and the simulator's lockstep period with it
+            check_node_values('posture_controller', {'period': args.period})
+            check_node_values('sim', {'lockstep_period': args.period},
+                              {'lockstep': True, 'lockstep_period': args.period})
+        except ValueError as exc:
+            sys.stderr.write(f'experiments: --period {args.period}: {exc}\n')
+            return 2
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return _run_all(args, names)

@@ -37,6 +37,7 @@ from myrmex_bringup.experiments.analysis import analyse, rotation_from_quats
 from myrmex_bringup.experiments.record import Recording
 from myrmex_bringup.experiments.spec import EXPERIMENTS, NO_CONTROL, Run, Setpoint
 from myrmex_bringup.graph import parse_override
+from myrmex_bringup.overrides import check_node_values
 from myrmex_control import fusion_params, gait_params, posture_params
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter
@@ -65,6 +66,8 @@ __all__ = [
 PLANNER_PERIOD = 0.02
 #: Extra start delay of each further run of ``--runs``, s.
 START_SPACING = 0.013
+#: The nodes whose cores run in the loop, and so take ``--param`` overrides.
+CLOSED_LOOP_NODES = ('gait_planner', 'posture_controller', 'imu_fusion')
 
 
 def _terrain_height(terrain: Any) -> Callable[[float, float], float]:
@@ -145,7 +148,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
     params: dict[str, dict[str, Any]] = {k: dict(v) for k, v in run.overrides.items()}
     for node, values in (overrides or {}).items():
         params.setdefault(node, {}).update(values)
-    unknown = set(params) - {'gait_planner', 'posture_controller', 'imu_fusion'}
+    unknown = set(params) - set(CLOSED_LOOP_NODES)
     if unknown:
         msg = f'closed loop: no parameters for {", ".join(sorted(unknown))}'
         raise ValueError(msg)
@@ -295,6 +298,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         for text in args.param:
             node, name, value = parse_override(text)
+            if node in CLOSED_LOOP_NODES:
+                check_node_values(node, {name: value})
             overrides.setdefault(node, {})[name] = value
         for k in range(max(1, args.runs)):
             delay = START_SPACING * k
