@@ -32,10 +32,12 @@ endif
 COLCON_ENV := CMAKE_PREFIX_PATH=$(CURDIR)/$(VENV)$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH} \
   AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
+# A failed build is run again with its output shown; an interrupted one (colcon exits 2 on
+# Ctrl-C) is not.
 build: install
 	@$(BUILD_TOOLS)
 	cd ros2_ws && $(COLCON_ENV) ../$(ROSENV) colcon --log-level error build $(COLCON_ARGS) --event-handlers console_cohesion- summary+ >/dev/null \
-	  || ($(COLCON_ENV) ../$(ROSENV) colcon build $(COLCON_ARGS) --event-handlers console_direct+; exit 1)
+	  || { status=$$?; [ $$status -ne 2 ] || exit 130; $(COLCON_ENV) ../$(ROSENV) colcon build $(COLCON_ARGS) --event-handlers console_direct+; exit 1; }
 
 test: build
 	$(ROSENV) python -m pytest $(PYTEST_ARGS)

@@ -82,7 +82,7 @@ def console_scripts() -> dict[str, str]:
     """Executable name -> package, from every setup.py."""
     found = {}
     for setup in REPO.glob('src/*/setup.py'):
-        for name in re.findall(r"'([A-Za-z0-9_]+) = [A-Za-z0-9_.]+:main'", setup.read_text()):
+        for name in re.findall(r"'([A-Za-z0-9_]+) = [A-Za-z0-9_.]+:[a-z_]+'", setup.read_text()):
             found[name] = setup.parent.name
     return found
 

@@ -40,8 +40,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'myrmex_launch = myrmex_bringup.launch_command:main',
-            'experiments = myrmex_bringup.experiments.cli:main',
+            'myrmex_launch = myrmex_bringup.entry:myrmex_launch',
+            'experiments = myrmex_bringup.entry:experiments',
             'teleop_keyboard = myrmex_bringup.nodes.teleop_keyboard:main',
         ],
     },

@@ -13,6 +13,7 @@ from pathlib import Path
 import re
 import signal
 import subprocess
+import time
 
 import pytest
 
@@ -160,6 +161,27 @@ def test_ctrl_c_is_one_line_at_any_stage(tmp_path: Path, ros_domain: int, stage:
         for pid in pids:
             assert not Path(f'/proc/{pid}').exists() or \
                 'zombie' in Path(f'/proc/{pid}/status').read_text(), pid
+
+
+#: Seconds from the start: while the command's modules import (numpy, rclpy, pybullet,
+#: matplotlib: a traceback before), then while the graph starts (its nodes still importing).
+EARLY = (0.4, 0.8, 1.2, 2.0, 3.0)
+
+
+@pytest.mark.parametrize('command', [['myrmex_launch', '--duration', '30'],
+                                     ['experiments', 'demo', '--duration', '1']],
+                         ids=['myrmex_launch', 'experiments'])
+def test_an_early_ctrl_c_is_one_line_too(tmp_path: Path, ros_domain: int,
+                                         command: list[str]) -> None:
+    for delay in EARLY:
+        process = _start([*command, '--domain-id', str(ros_domain)], ros_domain, tmp_path)
+        time.sleep(delay)
+        os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the foreground group
+        out = _finish(process, 120.0)
+        assert process.returncode == 130, (delay, out)
+        assert not any(word in out for word in TRACEBACK_WORDS), (delay, out)
+        assert len([line for line in out.splitlines() if 'interrupted' in line]) == 1, (
+            delay, out)
 
 
 def test_demo_refuses_the_graphs_flags_instead_of_ignoring_them(tmp_path: Path) -> None:

@@ -7,10 +7,14 @@ arbitrary damage. Whatever the damage, every value a parser returns is one that 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 import struct
+from typing import Any
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import pytest
 
 from myrmex_hw import dynamixel as dxl
 from myrmex_hw import hmi
@@ -83,56 +87,60 @@ def test_hmi_flipped_bit_outside_a_reply_invents_nothing(positions, at, bit):
         assert IDS[frame] in result.errors
 
 
-def _status_stream(values: dict[int, int]) -> bytes:
-    return b''.join(dxl.status(i, 0, struct.pack('<i', v)) for i, v in values.items())
+@dataclass(frozen=True)
+class Stream:
+    """A stream parser under test: what is sent, and what the parser gives back."""
+
+    sent: st.SearchStrategy[list[bytes]]  # the frames sent, each as its bytes
+    reader: Callable[[], Any]  # a new parser: .feed(bytes) -> items
+    as_sent: Callable[[Any], bytes | None]  # a returned item as the frame it came from
+    accounted: Callable[[Any], bool] | None = None  # the parser counts what it did not return
 
 
+def _status(item: Any) -> bytes | None:
+    return dxl.status(item.servo_id, item.error, item.data) if item.is_status else None
+
+
+STREAMS = {
+    'dynamixel': Stream(
+        st.fixed_dictionaries({i: st.integers(0, 4095) for i in IDS}).map(
+            lambda values: [dxl.status(i, 0, struct.pack('<i', v)) for i, v in values.items()]),
+        dxl.PacketReader, _status,
+        lambda reader: reader.errors > 0 or reader.pending > 0),
+    'imu': Stream(
+        st.lists(st.builds(
+            proto.ImuSample, st.integers(0, 255), st.integers(0, 65535),
+            st.tuples(*[st.integers(-4096, 4095)] * 3),
+            st.tuples(*[st.integers(-30000, 30000)] * 3),
+            st.tuples(*[st.integers(-2048, 2047)] * 3), st.integers(0, 3)),
+            min_size=1, max_size=8).map(lambda samples: [proto.encode_frame(s) for s in samples]),
+        proto.FrameReader, proto.encode_frame),
+}
+
+DAMAGE = st.lists(st.tuples(st.sampled_from(['lose', 'insert', 'flip']), st.integers(0, 10_000),
+                            st.integers(0, 255)), min_size=1, max_size=4)
+
+
+@pytest.mark.parametrize('name', sorted(STREAMS))
 @settings(max_examples=200, deadline=None)
-@given(st.fixed_dictionaries({i: st.integers(0, 4095) for i in IDS}),
-       st.lists(st.tuples(st.sampled_from(['lose', 'insert', 'flip']), st.integers(0, 10_000),
-                          st.integers(0, 255)), min_size=1, max_size=4))
-def test_dynamixel_reader_returns_only_packets_that_were_sent(values, damage):
-    data = bytearray(_status_stream(values))
-    for kind, where, byte in damage:
-        k = where % len(data)
+@given(data=st.data())
+def test_a_stream_reader_returns_only_frames_that_were_sent(name: str, data: Any) -> None:
+    stream = STREAMS[name]
+    sent = data.draw(stream.sent)
+    wire = bytearray(b''.join(sent))
+    for kind, where, byte in data.draw(DAMAGE):
+        k = where % len(wire)
         if kind == 'lose':
-            del data[k]
+            del wire[k]
         elif kind == 'insert':
-            data.insert(k, byte)
+            wire.insert(k, byte)
         else:
-            data[k] ^= 1 << (byte % 8)
-    reader = dxl.PacketReader()
-    packets = reader.feed(bytes(data))
-    sent = {dxl.status(i, 0, struct.pack('<i', v)) for i, v in values.items()}
-    for pkt in packets:
-        assert pkt.is_status
-        assert dxl.status(pkt.servo_id, pkt.error, pkt.data) in sent
-    if len(packets) < len(values):
-        assert reader.errors > 0 or reader.pending > 0  # counted, or a packet still incomplete
-
-
-samples_st = st.lists(st.builds(
-    proto.ImuSample, st.integers(0, 255), st.integers(0, 65535),
-    st.tuples(*[st.integers(-4096, 4095)] * 3), st.tuples(*[st.integers(-30000, 30000)] * 3),
-    st.tuples(*[st.integers(-2048, 2047)] * 3), st.integers(0, 3)), min_size=1, max_size=8)
-
-
-@settings(max_examples=200, deadline=None)
-@given(samples_st, st.lists(st.tuples(st.sampled_from(['lose', 'insert', 'flip']),
-                                      st.integers(0, 10_000), st.integers(0, 255)),
-                            min_size=1, max_size=3))
-def test_imu_reader_returns_only_samples_that_were_sent(samples, damage):
-    data = bytearray(b''.join(proto.encode_frame(s) for s in samples))
-    for kind, where, byte in damage:
-        k = where % len(data)
-        if kind == 'lose':
-            del data[k]
-        elif kind == 'insert':
-            data.insert(k, byte)
-        else:
-            data[k] ^= 1 << (byte % 8)
-    got = proto.FrameReader().feed(bytes(data))
-    assert all(s in samples for s in got)
+            wire[k] ^= 1 << (byte % 8)
+    reader = stream.reader()
+    got = reader.feed(bytes(wire))
+    assert all(stream.as_sent(item) in sent for item in got)
+    if stream.accounted is not None and len(got) < len(sent):
+        assert stream.accounted(reader)  # counted, or a frame still incomplete
 
 
 @given(st.builds(proto.ImuSample, st.integers(0, 255), st.integers(0, 65535),

@@ -13,7 +13,7 @@ forces at the end; the simulator's last status.
 
 from __future__ import annotations
 
-import json
+from pathlib import Path
 import sys
 import time
 from typing import Any
@@ -26,15 +26,16 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from support.stock import run_client  # stock itself (tests/support/stock.py)
+
 SPEED = 0.06
 WAIT_LIMIT = 120.0
 
 
-def main() -> int:
+def walk_and_stop(node: Node) -> dict[str, Any]:
     walk, stop = float(sys.argv[1]), float(sys.argv[2])
     ns = sys.argv[3].rstrip('/') if len(sys.argv) > 3 else ''
-    rclpy.init()
-    node = Node('cmd_vel_wall')
     samples: list[tuple[float, float, float, float]] = []
     contacts: list[list[float]] = []
     sim_status: dict[str, Any] = {}
@@ -70,24 +71,18 @@ def main() -> int:
                 next_pub = time.monotonic() + 0.05
             rclpy.spin_once(node, timeout_sec=0.02)
 
-    try:
-        while (not samples or pub.get_subscription_count() == 0) and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        publish_for(Twist(), 1.0)
-        forward = Twist()
-        forward.linear.x = SPEED
-        first = len(samples)
-        publish_for(forward, walk)
-        walked = samples[first:]
-        publish_for(Twist(), stop)
-        report = {'walk': walked, 'contacts': contacts[-1] if contacts else [],
-                  'sim_status': sim_status}
-        sys.stdout.write(json.dumps(report) + '\n')
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    while (not samples or pub.get_subscription_count() == 0) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    publish_for(Twist(), 1.0)
+    forward = Twist()
+    forward.linear.x = SPEED
+    first = len(samples)
+    publish_for(forward, walk)
+    walked = samples[first:]
+    publish_for(Twist(), stop)
+    return {'walk': walked, 'contacts': contacts[-1] if contacts else [],
+            'sim_status': sim_status}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_client('cmd_vel_wall', walk_and_stop))

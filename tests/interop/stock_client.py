@@ -8,7 +8,7 @@ It writes one JSON report on stdout.
 
 from __future__ import annotations
 
-import json
+from pathlib import Path
 import sys
 import time
 from typing import Any
@@ -20,6 +20,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Imu
 from std_msgs.msg import String
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from support.stock import run_client  # stock itself (tests/support/stock.py)
 
 TIMEOUT = 30.0
 
@@ -92,26 +95,19 @@ def probe(node: Node, ns: str) -> dict[str, Any]:
     return report
 
 
-def main() -> int:
-    rclpy.init()
-    node = Node('stock_client')
-    try:
-        report: dict[str, Any] = {}
-        for ns in sys.argv[1:]:
-            report[ns] = probe(node, ns.rstrip('/'))
-        wait_for(node, lambda: False, 0.5)
-        report['nodes'] = sorted(
-            (namespace.rstrip('/') + '/' + name)
-            for name, namespace in node.get_node_names_and_namespaces())
-        report['published_topics'] = sorted(
-            name for name, _ in node.get_topic_names_and_types()
-            if node.get_publishers_info_by_topic(name))
-        sys.stdout.write(json.dumps(report) + '\n')
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def probe_all(node: Node) -> dict[str, Any]:
+    report: dict[str, Any] = {}
+    for ns in sys.argv[1:]:
+        report[ns] = probe(node, ns.rstrip('/'))
+    wait_for(node, lambda: False, 0.5)
+    report['nodes'] = sorted(
+        (namespace.rstrip('/') + '/' + name)
+        for name, namespace in node.get_node_names_and_namespaces())
+    report['published_topics'] = sorted(
+        name for name, _ in node.get_topic_names_and_types()
+        if node.get_publishers_info_by_topic(name))
+    return report
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_client('stock_client', probe_all))

@@ -10,8 +10,8 @@ turning, and the motion after the stop command.
 
 from __future__ import annotations
 
-import json
 import math
+from pathlib import Path
 import sys
 import time
 from typing import Any
@@ -22,6 +22,9 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from support.stock import run_client  # stock itself (tests/support/stock.py)
+
 WALL_LIMIT = 180.0
 
 
@@ -30,10 +33,8 @@ def yaw_of(msg: Odometry) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def main() -> int:
+def drive(node: Node) -> dict[str, Any]:
     ns = sys.argv[1].rstrip('/') if len(sys.argv) > 1 else ''
-    rclpy.init()
-    node = Node('teleop_twist_keyboard')
     latest: list[Odometry] = []
     node.create_subscription(Odometry, f'{ns}/sim/ground_truth', latest.append,
                              qos_profile_sensor_data)
@@ -66,41 +67,36 @@ def main() -> int:
                     rest.pose.pose.position.y - stopped.pose.pose.position.y),
                 f'stop_{label}_yaw_rad': math.atan2(math.sin(dyaw), math.cos(dyaw))}
 
-    try:
-        while not latest and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        report: dict[str, Any] = {}
-        stop = Twist()
-        start = hold(stop, 1.0)
-        forward = Twist()
-        forward.linear.x = 0.06
-        wall = time.monotonic()
-        walked = hold(forward, 5.0)
-        report['walk_wall_s'] = time.monotonic() - wall
-        dx = walked.pose.pose.position.x - start.pose.pose.position.x
-        dy = walked.pose.pose.position.y - start.pose.pose.position.y
-        heading = yaw_of(start)
-        report['walk_forward_m'] = math.cos(heading) * dx + math.sin(heading) * dy
-        report['walk_lateral_m'] = -math.sin(heading) * dx + math.cos(heading) * dy
-        report.update(settle(stop, 'after_walk'))
-        before_turn = latest[-1]
-        turn = Twist()
-        turn.angular.z = 0.3
-        turned = hold(turn, 5.0)
-        dyaw = yaw_of(turned) - yaw_of(before_turn)
-        report['turn_yaw_rad'] = math.atan2(math.sin(dyaw), math.cos(dyaw))
-        report.update(settle(stop, 'after_turn'))
-        report['sim_seconds'] = sim_now()
-        report['z_m'] = [m.pose.pose.position.z for m in (start, walked, before_turn, turned,
-                                                            latest[-1])]
-        sys.stdout.write(json.dumps(report) + '\n')
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    while not latest and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    report: dict[str, Any] = {}
+    stop = Twist()
+    start = hold(stop, 1.0)
+    forward = Twist()
+    forward.linear.x = 0.06
+    wall = time.monotonic()
+    walked = hold(forward, 5.0)
+    report['walk_wall_s'] = time.monotonic() - wall
+    dx = walked.pose.pose.position.x - start.pose.pose.position.x
+    dy = walked.pose.pose.position.y - start.pose.pose.position.y
+    heading = yaw_of(start)
+    report['walk_forward_m'] = math.cos(heading) * dx + math.sin(heading) * dy
+    report['walk_lateral_m'] = -math.sin(heading) * dx + math.cos(heading) * dy
+    report.update(settle(stop, 'after_walk'))
+    before_turn = latest[-1]
+    turn = Twist()
+    turn.angular.z = 0.3
+    turned = hold(turn, 5.0)
+    dyaw = yaw_of(turned) - yaw_of(before_turn)
+    report['turn_yaw_rad'] = math.atan2(math.sin(dyaw), math.cos(dyaw))
+    report.update(settle(stop, 'after_turn'))
+    report['sim_seconds'] = sim_now()
+    report['z_m'] = [m.pose.pose.position.z for m in (start, walked, before_turn, turned,
+                                                        latest[-1])]
+    return report
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_client('teleop_twist_keyboard', drive))

@@ -8,7 +8,6 @@ parameters through the standard parameter services.
 
 from __future__ import annotations
 
-import ast
 import json
 import math
 import os
@@ -24,12 +23,13 @@ from sensor_msgs.msg import Imu, MagneticField
 from myrmex_bag.qos import reliable_profile
 from myrmex_bag.writer import BagWriter
 from myrmex_bringup.graph import NodeLaunch
+from support.stock import imported_modules
 
 pytestmark = pytest.mark.integration
 
 CLIENT = Path(__file__).with_name('stock_client.py')
-STOCK_MODULES = {'__future__', 'json', 'sys', 'time', 'typing', 'rclpy', 'rcl_interfaces',
-                 'std_msgs', 'sensor_msgs', 'geometry_msgs'}
+#: Besides the standard library.
+STOCK_MODULES = {'rclpy', 'rcl_interfaces', 'std_msgs', 'sensor_msgs', 'geometry_msgs'}
 
 
 def imu_bag(path: Path, seconds: float = 150.0, rate: float = 50.0,
@@ -76,13 +76,7 @@ def run_client(domain: int, *namespaces: str) -> dict[str, Any]:
 
 
 def test_the_client_uses_only_stock_packages() -> None:
-    tree = ast.parse(CLIENT.read_text())
-    modules = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            modules |= {alias.name.split('.')[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            modules.add((node.module or '').split('.')[0])
+    modules = imported_modules(CLIENT) - set(sys.stdlib_module_names)
     assert modules <= STOCK_MODULES, modules - STOCK_MODULES
 
 

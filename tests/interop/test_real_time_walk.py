@@ -41,6 +41,7 @@ import pytest
 
 from myrmex_bringup.env import find_executable
 from myrmex_bringup.graph import NodeLaunch, build_graph
+from support.stock import imported_modules
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 LOG = logging.getLogger(__name__)
@@ -49,6 +50,11 @@ CLIENT = Path(__file__).with_name('cmd_vel_wall_client.py')
 SPEED = 0.06
 WALK_WALL_S = 20.0
 RAMP_SIM_S = 2.0  # the start ramp and the first steps are left out of the speed
+
+
+def test_the_client_uses_only_stock_packages() -> None:
+    modules = imported_modules(CLIENT) - set(sys.stdlib_module_names)
+    assert modules <= {'rclpy', 'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'diagnostic_msgs'}
 
 
 def test_default_graph_walks_cmd_vel_in_wall_time(launch_nodes: Any, rclpy_context: Any,

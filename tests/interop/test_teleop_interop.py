@@ -8,7 +8,6 @@ teleop_twist_keyboard and measures the motion on ``sim/ground_truth``.
 
 from __future__ import annotations
 
-import ast
 import json
 import os
 from pathlib import Path
@@ -19,21 +18,17 @@ from typing import Any
 import pytest
 
 from myrmex_bringup.graph import build_graph
+from support.stock import imported_modules
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 CLIENT = Path(__file__).with_name('teleop_client.py')
-STOCK_MODULES = {'__future__', 'json', 'math', 'sys', 'time', 'typing', 'rclpy',
-                 'geometry_msgs', 'nav_msgs'}
+#: Besides the standard library.
+STOCK_MODULES = {'rclpy', 'geometry_msgs', 'nav_msgs'}
 
 
 def test_the_teleop_uses_only_stock_packages() -> None:
-    modules = set()
-    for node in ast.walk(ast.parse(CLIENT.read_text())):
-        if isinstance(node, ast.Import):
-            modules |= {alias.name.split('.')[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            modules.add((node.module or '').split('.')[0])
+    modules = imported_modules(CLIENT) - set(sys.stdlib_module_names)
     assert modules <= STOCK_MODULES, modules - STOCK_MODULES
 
 

@@ -173,6 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         launcher.wait(args.duration)
     except KeyboardInterrupt:
         launcher.emit('launch', 'interrupted; stopping the graph')
+        status = 130
     except NodeDiedError as exc:
         launcher.emit('launch', f'{exc}; stopping the graph')
         status = 1

@@ -3,9 +3,10 @@
 Every process is started through its installed executable, as ``ros2 run`` would, with its
 package's YAML parameters and the command line's overrides. Each output line is prefixed
 with the node's name. Ctrl-C, SIGTERM, the end of ``--duration`` or the death of any node
-stops the whole graph; a node that died is named, with its exit code, and makes the
-launcher exit non-zero. DDS discovery stays on this machine and a domain ID is set unless
-the user chose them (:mod:`myrmex_bringup.env`).
+stops the whole graph (each process gets SIGTERM, then SIGKILL after a timeout); a node
+that died is named, with its exit code, and makes the launcher exit non-zero. DDS discovery
+stays on this machine and a domain ID is set unless the user chose them
+(:mod:`myrmex_bringup.env`).
 
 Each node runs in a session of its own (a Ctrl-C at the terminal reaches the launcher only,
 which stops the graph in order), and is bound to the launcher's life: the kernel sends it
@@ -256,11 +257,15 @@ class Launcher:
             time.sleep(poll)
 
     def stop(self, timeout: float = 8.0) -> dict[str, int]:
-        """Stop every process (SIGINT, then SIGTERM, then SIGKILL); return exit codes by name."""
+        """Stop every process (SIGTERM, then SIGKILL); return exit codes by name.
+
+        SIGTERM, not SIGINT: a running node shuts down on either (rclpy's handler, the
+        emulators' wakeup pipe), but a Python process still importing its modules dies
+        silently on SIGTERM where SIGINT prints a KeyboardInterrupt traceback.
+        """
         codes: dict[str, int] = {}
         running = [p for p in reversed(self._processes) if p.popen.poll() is None]
-        for sig, wait_s in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0),
-                            (signal.SIGKILL, 3.0)):
+        for sig, wait_s in ((signal.SIGTERM, timeout), (signal.SIGKILL, 3.0)):
             for process in running:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(process.popen.pid, sig)

@@ -15,9 +15,10 @@ from collections.abc import Callable, Mapping
 import time
 from typing import Any
 
-from myrmex_ros_util.health import ERROR, ClockWatch, Report
+from myrmex_ros_util.health import ERROR, OK, WARN, ClockWatch, Report
 
-__all__ = ['CHECK_PERIOD', 'CLOCK_TIMEOUT', 'DiagnosticsReporter', 'Status']
+__all__ = ['CHECK_PERIOD', 'CLOCK_TIMEOUT', 'DiagnosticsReporter', 'Status', 'diagnostic_array',
+           'input_status']
 
 CHECK_PERIOD = 0.1  # s (wall) between status checks: a change is published within this
 CLOCK_TIMEOUT = 0.8  # s (wall) of a node clock standing still before it is reported
@@ -76,16 +77,37 @@ class DiagnosticsReporter:
 
     def check(self) -> None:
         """Compute the status; publish it if it changed or is due."""
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        from std_msgs.msg import Header
-
         level, message, values = self.status()
         if not self.report.due(level, message, time.monotonic()):
             return
         self.last_level = level
-        # The message field is a byte: an int would be serialised as garbage, not as the level.
-        status = DiagnosticStatus(level=bytes((level,)), name=self.name,
-                                  hardware_id=self.hardware_id, message=message)
-        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-        stamp = self.node.get_clock().now().to_msg()
-        self.publisher.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
+        self.publisher.publish(diagnostic_array(
+            self.node.get_clock().now().to_msg(), self.name, self.hardware_id,
+            (level, message, values)))
+
+
+def input_status(now_ns: int, last_ns: int | None, timeout: float, topic: str,
+                 refusal: str = '') -> tuple[int, str]:
+    """Level and message of a node fed by ``topic``: WARN before its first message, ERROR
+    once the last is more than ``timeout`` s old (node clock, ns), WARN after a refused one
+    (``refusal``, its reason), OK otherwise."""
+    if last_ns is None:
+        return WARN, f'no {topic} received yet'
+    if now_ns - last_ns > timeout * 1e9:
+        return ERROR, f'{topic} stale: last {(now_ns - last_ns) * 1e-9:.2f} s ago'
+    if refusal:
+        return WARN, f'refused {topic}: {refusal}'
+    return OK, 'ok'
+
+
+def diagnostic_array(stamp: Any, name: str, hardware_id: str, status: Status) -> Any:
+    """The ``DiagnosticArray`` of one status, stamped ``stamp`` (a ``Time`` message)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from std_msgs.msg import Header
+
+    level, message, values = status
+    # The level field is a byte: an int would be serialised as garbage, not as the level.
+    msg = DiagnosticStatus(level=bytes((level,)), name=name, hardware_id=hardware_id,
+                           message=message)
+    msg.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    return DiagnosticArray(header=Header(stamp=stamp), status=[msg])

@@ -83,6 +83,9 @@ def run_node(name: str, make: Callable[[], Any],
     from rclpy.utilities import ok
 
     rclpy.init(args=None if args is None else list(args))
+    # Made before the node, which can take a while: an executor made on a context a signal
+    # has shut down fails half-built, with an error and a second one from its __del__.
+    executor = SingleThreadedExecutor()
     node = None
     code = 0
     try:
@@ -91,16 +94,16 @@ def run_node(name: str, make: Callable[[], Any],
         except startup_errors as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
-        except RCLError:
-            if ok():
-                raise
-            return 0  # shut down by a signal while starting
         if start is not None:
             code = start(node)
         if code == 0:
-            spin(node, SingleThreadedExecutor())
+            spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if ok():
+            raise
+        # shut down by a signal while starting
     finally:
         if node is not None:
             if cleanup is not None:

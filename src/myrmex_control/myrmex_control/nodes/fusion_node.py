@@ -37,7 +37,7 @@ from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter, orientation_covariance
 from myrmex_control.fusion_params import TABLE, config_from_params
 from myrmex_kinematics.quaternion import quat_to_euler
-from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
+from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status, input_status
 from myrmex_ros_util.health import ERROR, OK, WARN, WindowedRate
 from myrmex_ros_util.params import ParameterConfigError
 from myrmex_ros_util.spinning import run_node
@@ -156,18 +156,12 @@ class ImuFusionNode(Node):
         self._counts['published'] += 1
 
     def _status(self, now_ns: int) -> Status:
-        timeout_ns = float(self._params['input_timeout']) * 1e9
         good, bad = self._window.counts(time.monotonic())
-        level, message = OK, 'ok'
-        if self._last_ok_ns is None:
-            level, message = WARN, 'no imu/data_raw accepted yet'
+        level, message = input_status(now_ns, self._last_ok_ns,
+                                      float(self._params['input_timeout']), 'imu/data_raw')
+        if level != OK:  # none accepted yet, or none for input_timeout: not publishing
             if bad:
                 level = ERROR
-                message += f'; last refused: {self._last_reject}'
-        elif now_ns - self._last_ok_ns > timeout_ns:
-            age = (now_ns - self._last_ok_ns) * 1e-9
-            level, message = ERROR, f'no usable imu/data_raw for {age:.2f} s: not publishing'
-            if bad:
                 message += f'; last refused: {self._last_reject}'
         elif bad:
             level = ERROR if not good else WARN

@@ -26,7 +26,7 @@ import math
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -41,6 +41,8 @@ from myrmex_control.leg_odometry import LegOdometry, OdometryConfig, OdometrySte
 from myrmex_control.posture_io import put_joint_positions, stamp_s, swing_mask
 import myrmex_kinematics as mk
 from myrmex_kinematics.quaternion import quat_from_matrix, quat_to_matrix
+from myrmex_ros_util.diagnostics import diagnostic_array, input_status
+from myrmex_ros_util.health import OK, WARN
 from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
 from myrmex_ros_util.spinning import run_node
 
@@ -314,28 +316,19 @@ class LegOdometryNode(Node):
 
     def on_diagnostics(self) -> None:
         now = self.get_clock().now()
-        level, message = DiagnosticStatus.OK, 'ok'
-        if self.last_rx_ns is None:
-            level, message = DiagnosticStatus.WARN, 'no joint_states received yet'
-        elif now.nanoseconds - self.last_rx_ns > float(self.params['input_timeout']) * 1e9:
-            age = (now.nanoseconds - self.last_rx_ns) * 1e-9
-            level, message = DiagnosticStatus.ERROR, f'joint_states stale: last {age:.2f} s ago'
-        elif self.last_refusal:
-            level, message = DiagnosticStatus.WARN, f'refused: {self.last_refusal}'
-        elif self.last is not None and not self.last.used.any():
-            level, message = DiagnosticStatus.WARN, 'no planted foot: position held'
+        level, message = input_status(now.nanoseconds, self.last_rx_ns,
+                                      float(self.params['input_timeout']), 'joint_states',
+                                      self.last_refusal)
+        if level == OK and self.last is not None and not self.last.used.any():
+            level, message = WARN, 'no planted foot: position held'
         self.last_refusal = ''
-        values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
+        values: dict[str, object] = dict(self.counts)
         if self.last is not None:
-            values.append(KeyValue(key='distance_m', value=f'{self.last.distance:.4f}'))
-            values.append(KeyValue(key='yaw_rate_bias_rad_s',
-                                   value=f'{self.odometry.yaw_rate_bias:.5f}'))
-            values.append(KeyValue(key='planted_used', value=''.join(
-                str(i + 1) for i in range(6) if self.last.used[i])))
-        status = DiagnosticStatus(level=level, name='leg_odometry', hardware_id='myrmex',
-                                  message=message, values=values)
-        self.pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
-                                              status=[status]))
+            values['distance_m'] = f'{self.last.distance:.4f}'
+            values['yaw_rate_bias_rad_s'] = f'{self.odometry.yaw_rate_bias:.5f}'
+            values['planted_used'] = ''.join(str(i + 1) for i in range(6) if self.last.used[i])
+        self.pub_diag.publish(diagnostic_array(now.to_msg(), 'leg_odometry', 'myrmex',
+                                               (level, message, values)))
 
 
 def main(args: list[str] | None = None) -> int:

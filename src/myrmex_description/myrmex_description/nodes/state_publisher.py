@@ -17,7 +17,7 @@ import math
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
 from rclpy.qos import (
@@ -32,6 +32,8 @@ from std_msgs.msg import Header, String
 from tf2_msgs.msg import TFMessage
 
 from myrmex_description.tf_tree import TfTree, Transform, UrdfError
+from myrmex_ros_util.diagnostics import diagnostic_array, input_status
+from myrmex_ros_util.health import WARN
 from myrmex_ros_util.params import ParameterConfigError, ParamSpec, ParamTable
 from myrmex_ros_util.spinning import run_node
 
@@ -129,24 +131,15 @@ class StatePublisher(Node):
 
     def on_diagnostics(self) -> None:
         now = self.get_clock().now()
-        level, message = DiagnosticStatus.OK, 'ok'
         if self.tree is None:
-            level = DiagnosticStatus.WARN
-            message = self.description_error or 'no robot_description received yet'
-        elif self.last_rx_ns is None:
-            level, message = DiagnosticStatus.WARN, 'no joint_states received yet'
-        elif now.nanoseconds - self.last_rx_ns > float(self.params['input_timeout']) * 1e9:
-            age = (now.nanoseconds - self.last_rx_ns) * 1e-9
-            level, message = DiagnosticStatus.ERROR, f'joint_states stale: last {age:.2f} s ago'
-        elif self.last_refusal:
-            level, message = DiagnosticStatus.WARN, f'refused joint_states: {self.last_refusal}'
+            level, message = WARN, self.description_error or 'no robot_description received yet'
+        else:
+            level, message = input_status(now.nanoseconds, self.last_rx_ns,
+                                          float(self.params['input_timeout']), 'joint_states',
+                                          self.last_refusal)
         self.last_refusal = ''
-        status = DiagnosticStatus(level=level, name='state_publisher', hardware_id='myrmex',
-                                  message=message,
-                                  values=[KeyValue(key=k, value=str(v))
-                                          for k, v in self.counts.items()])
-        self.pub_diag.publish(DiagnosticArray(header=Header(stamp=now.to_msg()),
-                                              status=[status]))
+        self.pub_diag.publish(diagnostic_array(now.to_msg(), 'state_publisher', 'myrmex',
+                                               (level, message, self.counts)))
 
 
 def main(args: list[str] | None = None) -> int:
