@@ -13,7 +13,7 @@ from myrmex_bringup.experiments.closed_loop import (
     main,
     run_closed_loop,
 )
-from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
+from myrmex_bringup.experiments.execute import feet_function, plan_experiment
 from myrmex_bringup.experiments.spec import EXPERIMENTS
 
 pytestmark = pytest.mark.integration
@@ -23,7 +23,7 @@ def test_flat_walk_keeps_level_and_the_cog_inside():
     plan, params = plan_experiment(EXPERIMENTS['walk_flat'])
     run, duration, schedule = plan[0]
     rec = run_closed_loop(run, duration, schedule)
-    m = analyse('walk', {'run': rec}, {'run': run.settle}, params, _feet_fn())['run']
+    m = analyse('walk', {'run': rec}, {'run': run.settle}, params, feet_function())['run']
     # On flat ground the loop is within the paper's walking band, and walks the command
     # (0.06 m/s for 8.3 s less the start-up ramp over the first stance).
     assert m['pitch_p95_deg'] < 0.35 and m['roll_p95_deg'] < 0.55

@@ -41,13 +41,13 @@ from typing import Any
 from myrmex_bringup.experiments.execute import (
     INCOMPLETE,
     LATEST,
-    _out,
-    _walk_start,
     execute_run,
     new_run_folder,
     plan_experiment,
     point_latest,
     run_experiment,
+    say,
+    walk_start,
 )
 from myrmex_bringup.experiments.spec import EXPERIMENTS, Experiment
 
@@ -106,9 +106,9 @@ def _matrix(args: argparse.Namespace) -> int:
 
     if args.list_cases:
         for case in matrix.CASES.values():
-            _out(f'case   {case.name:<15} {case.scenario:<10} {case.title}')
+            say(f'case   {case.name:<15} {case.scenario:<10} {case.title}')
         for method in matrix.METHODS.values():
-            _out(f'method {method.name:<15} {method.description}')
+            say(f'method {method.name:<15} {method.description}')
         return 0
     cases = list(matrix.CASES) if args.cases == 'all' else args.cases.split(',')
     methods = list(matrix.METHODS) if args.methods == 'all' else args.methods.split(',')
@@ -136,7 +136,7 @@ def _run_matrix(args: argparse.Namespace, keys: Sequence[Any], domain: int | Non
         plan, _ = plan_experiment(exp)
         run, duration, schedule = plan[0]
         rec, info = execute_run(exp, run, duration, schedule, folder, domain, args.namespace)
-        return rec, _walk_start(exp, run, rec), info
+        return rec, walk_start(exp, run, rec), info
 
     def on_closed_loop(exp: Experiment, folder: Path) -> tuple[Any, float, dict[str, Any]]:
         from myrmex_bringup.experiments.closed_loop import run_closed_loop
@@ -150,12 +150,12 @@ def _run_matrix(args: argparse.Namespace, keys: Sequence[Any], domain: int | Non
     done = 0
     try:
         for _ in matrix.run_matrix(keys, Path(args.output), args.backend, execute, args.force,
-                                   _out):
+                                   say):
             done += 1
     except OSError as exc:
         sys.stderr.write(f'experiments: matrix stopped: {exc}\n')
         return 1
-    _out(f'experiments: matrix: {done} of {len(keys)} runs made in '
+    say(f'experiments: matrix: {done} of {len(keys)} runs made in '
          f'{time.monotonic() - start:.0f} s')
     return 0
 
@@ -202,12 +202,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stderr.write(f'experiments: {exc}\n')
             return 1
         for line in lines:
-            _out(line)
+            say(line)
         return 0
     if args.list or args.name == 'list':
         for exp in EXPERIMENTS.values():
             scenarios = ', '.join(dict.fromkeys(run.scenario for run in exp.runs))
-            _out(f'{exp.name:<16} {exp.figure:<11} {exp.description} (scenario {scenarios})')
+            say(f'{exp.name:<16} {exp.figure:<11} {exp.description} (scenario {scenarios})')
         return 0
     if args.name is None:
         sys.stderr.write('experiments: name an experiment (experiments --list), or all\n')
@@ -252,14 +252,14 @@ def _run_all(args: argparse.Namespace, names: Sequence[str]) -> int:
     output = Path(args.output)
     with _domain(args) as domain_id:
         if domain_id is not None and args.domain_id is None:
-            _out(f'experiments: ROS_DOMAIN_ID={domain_id} (a free one; set ROS_DOMAIN_ID or '
+            say(f'experiments: ROS_DOMAIN_ID={domain_id} (a free one; set ROS_DOMAIN_ID or '
                  '--domain-id to choose)')
         for name in names:
             code = _run_one(EXPERIMENTS[name], output, domain_id, args)
             if code == 130:
                 return code
             status = status or code
-    _out(f'experiments: {len(names)} run in {time.monotonic() - start:.0f} s'
+    say(f'experiments: {len(names)} run in {time.monotonic() - start:.0f} s'
          + ('' if status == 0 else '; FAILED: see above'))
     return status
 
@@ -274,7 +274,7 @@ def _run_one(exp: Experiment, output: Path, domain_id: int | None,
             return 1
     else:
         folder = new_run_folder(output, exp.name).resolve()
-        _out(f'[{exp.name}] writing to {folder}')
+        say(f'[{exp.name}] writing to {folder}')
     try:
         summary = run_experiment(exp, folder, domain_id, args.namespace, not args.no_bag,
                                  args.period, args.analyse_only, args.truth_attitude,
@@ -291,9 +291,9 @@ def _run_one(exp: Experiment, output: Path, domain_id: int | None,
         return 1
     if not args.analyse_only:
         point_latest(folder)
-    _out(f'wrote {folder} ({output / exp.name / LATEST}):')
+    say(f'wrote {folder} ({output / exp.name / LATEST}):')
     for line in _describe_files(folder, summary['files']):
-        _out(line)
+        say(line)
     return 0
 
 

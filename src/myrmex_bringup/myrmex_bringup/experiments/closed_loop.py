@@ -263,7 +263,7 @@ def _delayed(schedule: Callable[[float], Setpoint],
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one walking experiment in-process and print its metrics as one JSON line."""
-    from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
+    from myrmex_bringup.experiments.execute import feet_function, plan_experiment
 
     walking = sorted(n for n, e in EXPERIMENTS.items() if e.kind == 'walk')
     parser = argparse.ArgumentParser(prog='closed_loop', description=__doc__.split('\n')[0])
@@ -293,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         overrides = {k: dict(v) for k, v in NO_CONTROL.items()}
     head = {'experiment': args.name, 'control': not args.no_control, 'fusion': args.fusion,
             'truth_touchdown': args.truth_touchdown, 'params': args.param}
-    feet = _feet_fn()
+    feet = feet_function()
     runs: list[dict[str, float]] = []
     try:
         for text in args.param:

@@ -31,7 +31,8 @@ LATEST = 'latest'
 INCOMPLETE = 'INCOMPLETE.txt'
 
 
-def _out(text: str) -> None:
+def say(text: str) -> None:
+    """Write one line of progress or results on standard output, at once."""
     sys.stdout.write(text + '\n')
     sys.stdout.flush()
 
@@ -62,7 +63,8 @@ def point_latest(folder: Path) -> None:
     os.replace(tmp, link)
 
 
-def _feet_fn() -> Any:
+def feet_function() -> Any:
+    """Joint angles (6, 3) -> foot positions in the base frame (the robot's forward kinematics)."""
     import myrmex_kinematics as mk
 
     model = mk.load_model()
@@ -160,7 +162,7 @@ def _lifted_angles(lift: float = 0.06, tuck: float = 0.0) -> dict[str, float]:
     return {name: float(v) for name, v in zip(JOINT_NAMES, q, strict=True)}
 
 
-def _walk_start(exp: Experiment, run: Run, rec: Any) -> float:
+def walk_start(exp: Experiment, run: Run, rec: Any) -> float:
     """Sim time (s) the run's schedule starts after its settle time (0 for the rigs).
 
     The driver records when its schedule started (``start``); recordings from before it
@@ -195,15 +197,15 @@ def execute_run(exp: Experiment, run: Run, duration: float, schedule: Any, out: 
                       truth_attitude)
     total = run.settle + duration
     tag = f'[{exp.name}/{run.label}]'
-    _out(f'{tag} scenario {run.scenario}, {total:.1f} s of sim time')
+    say(f'{tag} scenario {run.scenario}, {total:.1f} s of sim time')
 
     def progress(text: str) -> None:
-        _out(f'{tag} {text}')
+        say(f'{tag} {text}')
 
     with (out / f'{run.label}.log').open('w') as log:
         result = run_graph(nodes, schedule, total, namespace, domain_id, log,
                            progress=progress, truth_imu=truth_attitude)
-    _out(f'{tag} done: {result.sim_time:.1f} s sim in {result.wall:.1f} s wall')
+    say(f'{tag} done: {result.sim_time:.1f} s sim in {result.wall:.1f} s wall')
     return result.recording, {'wall_s': round(result.wall, 1),
                               'sim_s': round(result.sim_time, 2),
                               'real_time_factor': round(result.sim_time / result.wall, 2)}
@@ -233,15 +235,15 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
         if analyse_only:
             rec = Recording.load(out / f'{run.label}.npz')
             recordings[run.label] = rec
-            t0[run.label] = _walk_start(exp, run, rec)
+            t0[run.label] = walk_start(exp, run, rec)
             continue
         rec, runs_info[run.label] = execute_run(
             exp, run, duration, schedule, out, domain_id, namespace, bag, period,
             truth_attitude)
         rec.save(out / f'{run.label}.npz')
         recordings[run.label] = rec
-        t0[run.label] = _walk_start(exp, run, rec)
-    metrics = analyse(exp.kind, recordings, t0, params, _feet_fn())
+        t0[run.label] = walk_start(exp, run, rec)
+    metrics = analyse(exp.kind, recordings, t0, params, feet_function())
     if exp.kind == 'walk':
         for label, rec in recordings.items():
             t, gt = rec.series('gt')
@@ -265,9 +267,9 @@ def run_experiment(exp: Experiment, out: Path, domain_id: int | None, namespace:
     if analyse_only and (out / 'metrics.json').is_file():
         summary['runs'] = json.loads((out / 'metrics.json').read_text()).get('runs', {})
     (out / 'metrics.json').write_text(json.dumps(summary, indent=2, default=_json) + '\n')
-    _out(f"{exp.name} ({exp.figure}): each metric, the paper's value, the verdict:")
+    say(f"{exp.name} ({exp.figure}): each metric, the paper's value, the verdict:")
     for line in metrics_table(exp.kind, metrics):
-        _out('  ' + line)
+        say('  ' + line)
     plot_experiment(out / f'{exp.name}.png', exp.kind, f'{exp.figure}: {exp.description}',
                     recordings, t0, {**extra, 'params': params})
     # The folder is this run's alone: all it holds was written now (but for --analyse-only).

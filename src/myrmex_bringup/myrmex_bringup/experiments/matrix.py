@@ -290,9 +290,9 @@ def run_matrix(keys: Sequence[RunKey], output: Path, backend: str, execute: Exec
         log: progress lines.
     """
     from myrmex_bringup.experiments.analysis import analyse
-    from myrmex_bringup.experiments.execute import _feet_fn, plan_experiment
+    from myrmex_bringup.experiments.execute import feet_function, plan_experiment
 
-    feet = _feet_fn()
+    feet = feet_function()
     for n, key in enumerate(keys, 1):
         path = result_path(output, key, backend)
         if path.is_file() and not force:
