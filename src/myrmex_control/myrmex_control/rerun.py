@@ -37,14 +37,10 @@ import numpy as np
 from myrmex_bag.decode import decoder, stamp_ns
 from myrmex_bag.errors import BagError
 from myrmex_bag.reader import BagReader
-from myrmex_control.posture import (
-    INPUT_KEYS,
-    PostureCore,
-    PostureInputs,
-    PostureState,
-)
+from myrmex_control.posture import PostureCore
 from myrmex_control.posture_io import input_from_msg, swing_mask
 from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_control.posture_types import INPUT_KEYS, PostureInputs, PostureState
 from myrmex_kinematics import load_model
 
 __all__ = ['RerunReport', 'rerun_bag']
