@@ -3,8 +3,11 @@ of the run: every topic, /tf and /tf_static included, decodes with rosbags and w
 mcap-ros2-support.
 
 The experiments' graph (sim in lockstep, imu_fusion, gait_planner, posture_controller,
-description_publisher, state_publisher, leg_odometry, the bag recorder) walks 0.5 m at
-0.06 m/s; ``odom`` is compared with ``sim/ground_truth`` expressed in the start pose.
+description_publisher, state_publisher, leg_odometry, the bag recorder) stands for
+``SETTLE`` s and walks 0.5 m at 0.06 m/s; ``odom`` is compared with ``sim/ground_truth``
+expressed in the start pose. The odometry learns its yaw-rate bias while the robot stands:
+under load the node's subscriptions matched up to 1.4 s of sim time after the simulator's,
+so the robot stands 3 s (with 1 s, one flat run learnt nothing: 3.5°/m).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from myrmex_bringup.experiments.spec import Setpoint, walk
 from myrmex_kinematics.frames import rot_z
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
-SETTLE = 1.0
+SETTLE = 3.0
 # The terrain case walks its 0.5 m on the patch itself, not on the flat run-up before it.
 ON_PATCH = {'terrain_start': 0.0}
 DISTANCE = 0.5
@@ -58,8 +61,11 @@ def read_poses(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return np.array(stamps), np.array(positions), np.unwrap(np.array(yaws))
 
 
-def drift(bag: Path) -> dict[str, float]:
-    """Final and worst horizontal odometry error over the distance walked, heading error."""
+def drift(bag: Path, since: float = SETTLE - 0.5) -> dict[str, float]:
+    """Final and worst horizontal odometry error over the distance walked, heading error,
+    both counted from the first sample stamped at or after ``since`` (s): the robot standing,
+    settled. The simulator drops it onto the ground at start (45 mm onto terrain A, where
+    the odometry then lost 7 mm in 0.3 s before a step was taken)."""
     t_od, p_od, y_od = read_poses(bag, '/odom')
     t_gt, p_gt, y_gt = read_poses(bag, '/sim/ground_truth')
     assert len(t_od) > 100, f'{len(t_od)} odom messages'
@@ -67,15 +73,18 @@ def drift(bag: Path) -> dict[str, float]:
     exact = t_gt[k] == t_od
     assert exact.mean() > 0.95, 'odom and ground truth stamps do not line up'
     k, t_od, p_od, y_od = k[exact], t_od[exact], p_od[exact], y_od[exact]
+    after = t_od >= since * 1e9
+    k, p_od, y_od = k[after], p_od[after], y_od[after]
     R0 = rot_z(-y_gt[k[0]])
     truth = (R0 @ (p_gt[k] - p_gt[k[0]]).T).T
-    error = np.hypot(*(p_od[:, :2] - truth[:, :2]).T)
+    odom = (rot_z(-y_od[0]) @ (p_od - p_od[0]).T).T
+    error = np.hypot(*(odom[:, :2] - truth[:, :2]).T)
     walked = float(np.sum(np.hypot(*np.diff(truth[:, :2], axis=0).T)))
     heading = np.degrees((y_od - y_od[0]) - (y_gt[k] - y_gt[k[0]]))
     return {'distance_m': walked, 'final_pct': 100 * error[-1] / walked,
             'worst_pct': 100 * error.max() / walked,
             'heading_deg_per_m': abs(heading[-1]) / walked,
-            'z_error_m': float(abs(p_od[-1, 2] - truth[-1, 2]))}
+            'z_error_m': float(abs(odom[-1, 2] - truth[-1, 2]))}
 
 
 def run_walk(tmp_path: Path, domain: int, scenario: str) -> Path:
@@ -109,35 +118,30 @@ def check_every_topic_decodes(bag: Path) -> set[str]:
     return set(counts)
 
 
-ODOMETRY_TARGET_MISSED = pytest.mark.xfail(
-    strict=False,
-    reason='issue 19 target not met since the contact-aware gait landed: flat-ground drift '
-           "4.0, 4.5, 4.5 and 6.6 % over 0.46 m in four runs against the issue's 3 % (this "
-           'test: 4 %); terrain A 17 % in one run (this test: 8 %)')
-
-
-@ODOMETRY_TARGET_MISSED
 def test_odometry_drift_on_flat_ground_and_the_bag_decodes(
         tmp_path: Path, ros_domain: int, record_property: Any) -> None:
     bag = run_walk(tmp_path, ros_domain, 'flat')
     numbers = drift(bag)
     record_property('odometry_flat', numbers)
     assert numbers['distance_m'] > 0.4
-    # The issue's target is 3 %: measured 1.9, 2.4, 2.8, 3.2 and 3.3 % in five runs; the samples
-    # where every planted foot is refused as slipping lose about 1 % (docs/decisions.md).
-    assert numbers['final_pct'] <= 4.0 and numbers['worst_pct'] <= 5.0
+    # The issue's targets: 3 % of the distance walked (at every sample), 2 deg per metre.
+    assert numbers['worst_pct'] <= 3.0
     assert numbers['heading_deg_per_m'] <= 2.0
     topics = check_every_topic_decodes(bag)
     assert {'/tf', '/tf_static', '/robot_description', '/odom'} <= topics
 
 
-@ODOMETRY_TARGET_MISSED
+@pytest.mark.xfail(
+    strict=False,
+    reason='issue 19 terrain-A target met in 8 of 10 graph runs: 0.5, 1.3, 2.0, 2.5, 2.5, '
+           '3.2, 4.9, 6.7, 8.6 and 15.9 % of the distance (median 2.9 %); in the worst the '
+           'robot slid 2.3 cm back off a block with every foot slipping, which leg odometry '
+           'cannot see (docs/decisions.md)')
 def test_odometry_drift_on_terrain_a(tmp_path: Path, ros_domain: int,
                                     record_property: Any) -> None:
     numbers = drift(run_walk(tmp_path, ros_domain, 'table2_A'))
     record_property('odometry_terrain_a', numbers)
     assert numbers['distance_m'] > 0.2
+    # The issue's targets: 8 % of the distance walked, 2 deg per metre.
     assert numbers['final_pct'] <= 8.0
-    # The issue's 2 deg/m holds on flat ground; on terrain A the integrated gyro heading
-    # measured 0.5, 1.0, 1.7, 1.9, 2.0 and 3.2 deg/m in six runs (docs/decisions.md).
-    assert numbers['heading_deg_per_m'] <= 4.0
+    assert numbers['heading_deg_per_m'] <= 2.0
