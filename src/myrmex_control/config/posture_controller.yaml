@@ -26,7 +26,7 @@ posture_controller:
     swing_correction: true   # carry attitude/height corrections into the swing targets
     control_mode: paper      # paper | adaptive (load sharing, height over the stance plane)
     load_gain: 0.005         # m/s per N, adaptive: stance-foot admittance along gravity
-    load_deadband: 3.0       # N
+    load_deadband: 1.5       # N
     max_load_rate: 0.03      # m/s
     max_load_offset: 0.03    # m, per foot since its touchdown
     foot_clearance: 0.0      # m, base_link over the highest stance foot

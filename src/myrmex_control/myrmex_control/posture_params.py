@@ -91,7 +91,7 @@ TABLE = ParamTable([
               choices=CONTROL_MODES),
     ParamSpec('load_gain', 0.005, 'adaptive: admittance of a stance foot along gravity, m/s '
               'per N of (desired share - measured normal force)', (0.0, 0.05)),
-    ParamSpec('load_deadband', 3.0, 'adaptive: force error below which a stance foot is not '
+    ParamSpec('load_deadband', 1.5, 'adaptive: force error below which a stance foot is not '
               'moved (N)', (0.0, 20.0)),
     ParamSpec('max_load_rate', 0.03, "adaptive: limit of a stance foot's admittance speed "
               '(m/s)', (0.0, 0.5)),

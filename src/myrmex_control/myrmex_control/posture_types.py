@@ -182,7 +182,7 @@ class PostureConfig:
     swing_correction: bool = True
     control_mode: str = 'paper'
     load_gain: float = 0.005
-    load_deadband: float = 3.0
+    load_deadband: float = 1.5
     max_load_rate: float = 0.03
     max_load_offset: float = 0.03
     foot_clearance: float = 0.0
