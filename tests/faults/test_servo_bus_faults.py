@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from myrmex_bringup.graph import NodeLaunch
 from myrmex_hw.calibration import JOINT_NAMES, load_calibration
 from myrmex_hw.emulator.faults import Fault
+from myrmex_hw.emulator.process import EmulatorProcess
 from myrmex_hw.emulator.servo_emulator import ServoEmulator
 from myrmex_kinematics import load_model
 from support.fault_matrix import DiagLog
@@ -48,10 +49,11 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
     ticks = {j.servo_id: j.to_tick(q) for j, q in zip(cal, stand, strict=True)}
     truth = {j.name: j.to_rad(ticks[j.servo_id]) for j in cal}
     link = tmp_path / 'servo_bus'
-    emu = ServoEmulator(protocol, IDS, link=str(link), seed=3)
-    for i, servo in emu.servos.items():
-        servo.pos = servo.goal = ticks[i]
-    emu.start()
+    # The emulator gets a process of its own: in this one it would wait for the interpreter
+    # lock whenever the test's executor holds it, and a busy machine would make its servos
+    # miss replies that real ones send (the bridge rightly counts them, and OK comes late).
+    emu = EmulatorProcess(ServoEmulator, protocol, IDS, link=str(link), seed=3)
+    emu.call('hold', ticks)
     try:
         probe = rclpy_context.node('fault_probe')
         states: list[JointState] = []
@@ -62,12 +64,14 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
         pub = probe.create_publisher(JointState, 'joint_commands', 10)
         params = {'port': str(link), 'protocol': protocol, 'reconnect_period': 0.1,
                   'command_timeout': 2.0}
-        # The emulator shares this process with the test's executor, on two busy CPUs: its
-        # bytes may leave late, which costs readings (counted) but must invent none.
+        # A read margin for two busy CPUs, where the emulator's process may wait 100-270 ms
+        # for a CPU (measured at a load of 10): bytes later than the margin cost readings
+        # (counted, a WARN if a few fall in one second) but must invent none. A cycle waits
+        # the margin only when its read-back is short (HMI) or the last servo's packet is
+        # missing (Dynamixel).
+        params['read_margin'] = 0.2
         if protocol == 'dynamixel':
-            params.update(cycle_rate=50.0, read_margin=0.05)
-        else:
-            params.update(read_margin=0.1)
+            params['cycle_rate'] = 50.0
         launch_nodes([NodeLaunch('myrmex_hw', 'servo_bridge', 'servo_bridge',
                                  ('servo_bridge.yaml',), params)], wait_topics=['joint_states'])
 
@@ -86,10 +90,10 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
         for label, faults, expected, duration in PHASES:
             start = time.monotonic()
             for fault in faults:
-                emu.inject(fault)
+                emu.call('inject', fault)
             run(duration)
             if faults[0].kind != 'vanish':
-                emu.clear_faults()
+                emu.call('clear_faults')
             end = time.monotonic()
             run(2.5)
             rows[label] = diags.phase(NAME, f'{protocol}: {label}', start, end,
@@ -97,7 +101,7 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
             row = rows[label]
             assert row['detect_s'] <= 1.0, (label, row)
             assert row['worst'] >= expected, (label, row)
-            assert row['recover_s'] <= 2.0, (label, row)
+            assert row['recover_s'] <= 2.0, (label, row, diags.since(NAME, end))
 
         # Nothing invented: every published position is the servo's, within the tolerance.
         errors = [abs(p - truth[n]) for m in states for n, p in zip(m.name, m.position,
@@ -105,7 +109,7 @@ def test_servo_bus_fault_matrix(rclpy_context, launch_nodes, tmp_path, protocol)
         assert len(errors) > 1000
         assert max(errors) <= TOLERANCE, max(errors)
         # No goal but the commanded one ever reached a servo.
-        assert {(i, t) for _, i, t in emu.applied} <= set(ticks.items())
+        assert {(i, t) for _, i, t in emu.call('applied')} <= set(ticks.items())
         assert np.isfinite(errors).all()
     finally:
         emu.stop()

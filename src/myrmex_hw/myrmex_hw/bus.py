@@ -311,19 +311,22 @@ class SerialDynamixelBus:
             if back != tx:
                 self.reader.errors += 1
 
-    def _collect(self, want: set[int], n_bytes: int, inst_len: int) -> dict[int, dxl.Packet]:
+    def _collect(self, want: set[int], n_bytes: int, inst_len: int,
+                 last: int | None = None) -> dict[int, dxl.Packet]:
+        """Status packets of ``want`` until all came, the deadline, or the one of ``last``:
+        servos answer a sync read in the order of its ids, so after the last one's packet
+        nothing more comes (a missing or corrupt one before it costs no wait)."""
         got: dict[int, dxl.Packet] = {}
         deadline = time.monotonic() + self._wire(n_bytes + inst_len) + self.margin
-        while want - set(got):
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            need = max(1, n_bytes)
-            data = self.transport.read(need, remaining)
+        while want - set(got) and last not in got:
+            # Once the deadline has passed, the read is a poll: what arrived in time counts.
+            remaining = max(0.0, deadline - time.monotonic())
+            data = self.transport.read_available(remaining)
             for pkt in self.reader.feed(data):
                 if pkt.is_status and pkt.servo_id in want:
                     got[pkt.servo_id] = pkt
-            n_bytes = max(0, n_bytes - len(data))
+            if not data and remaining <= 0.0:
+                break
         return got
 
     def ping(self, retries: int = 3) -> list[int]:
@@ -364,7 +367,7 @@ class SerialDynamixelBus:
             self._collect_fast(result)
         else:
             errors_before = self.reader.errors
-            got = self._collect(set(self.ids), self._status_bytes(), len(tx))
+            got = self._collect(set(self.ids), self._status_bytes(), len(tx), self.ids[-1])
             result.resyncs = self.reader.errors - errors_before
             for i in self.ids:
                 pkt = got.get(i)

@@ -1,14 +1,16 @@
 """Serial transport behind ``serial.serial_for_url``: device paths, ptys and ``loop://``.
 
-Every pyserial or OS error becomes :class:`~myrmex_hw.errors.TransportError`, so callers
-handle a lost port (USB adapter unplugged, emulator gone) in one place. The transport
-never sleeps; reads wait at most the timeout given.
+Every pyserial, termios or OS error becomes :class:`~myrmex_hw.errors.TransportError`
+(pyserial lets ``termios.error`` through from the flush of a port that is going away), so
+callers handle a lost port (USB adapter unplugged, emulator gone) in one place. The
+transport never sleeps; reads wait at most the timeout given.
 """
 
 from __future__ import annotations
 
 import os
 import select
+import termios
 import time
 
 import serial
@@ -16,6 +18,9 @@ import serial
 from myrmex_hw.errors import TransportError
 
 __all__ = ['SerialTransport', 'wire_time']
+
+#: What a port that vanishes under pyserial may raise.
+_PORT_ERRORS = (serial.SerialException, OSError, TypeError, termios.error)
 
 
 def wire_time(n_bytes: int, baudrate: int, bits_per_byte: int) -> float:
@@ -58,7 +63,7 @@ class SerialTransport:
             port = serial.serial_for_url(self.url, baudrate=self.baudrate, stopbits=stop,
                                          bytesize=serial.EIGHTBITS, parity=serial.PARITY_NONE,
                                          timeout=0, write_timeout=1.0, exclusive=None)
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (*_PORT_ERRORS, ValueError) as exc:
             msg = f'cannot open serial port {self.url}: {exc}'
             raise TransportError(msg) from None
         self._port = port
@@ -69,7 +74,7 @@ class SerialTransport:
         if port is not None:
             try:
                 port.close()
-            except (serial.SerialException, OSError):
+            except _PORT_ERRORS:
                 pass  # the device is already gone; nothing left to release
 
     def _require(self) -> serial.SerialBase:
@@ -91,7 +96,7 @@ class SerialTransport:
         port = self._require()
         try:
             port.write(data)
-        except (serial.SerialException, OSError) as exc:
+        except _PORT_ERRORS as exc:
             raise self._lost(exc) from None
         self.bytes_written += len(data)
 
@@ -100,11 +105,14 @@ class SerialTransport:
         port = self._require()
         try:
             port.reset_input_buffer()
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except _PORT_ERRORS as exc:
             raise self._lost(exc) from None
 
     def read(self, n: int, timeout: float) -> bytes:
         """Read up to ``n`` bytes, returning early once ``n`` have arrived.
+
+        Bytes already received when the timeout expires are returned, however late the
+        calling thread runs.
 
         Args:
             n: bytes wanted.
@@ -122,9 +130,9 @@ class SerialTransport:
         fd = getattr(port, 'fd', None)
         try:
             while len(out) < n:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    break
+                # Past the deadline the wait is a poll: bytes that arrived in time count even
+                # when this thread ran late (a busy host must not turn them into a timeout).
+                remaining = max(0.0, deadline - time.monotonic())
                 if isinstance(fd, int):
                     # A device or pty: select + os.read, no termios round trip per call.
                     ready, _, _ = select.select([fd], [], [], remaining)
@@ -137,8 +145,10 @@ class SerialTransport:
                 else:
                     port.timeout = remaining
                     chunk = port.read(n - len(out))
+                    if not chunk:
+                        break
                 out += chunk
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except _PORT_ERRORS as exc:
             raise self._lost(exc) from None
         self.bytes_read += len(out)
         return bytes(out)
@@ -165,7 +175,7 @@ class SerialTransport:
                 data = port.read(1)
                 if data and port.in_waiting:
                     data += port.read(min(port.in_waiting, max_bytes - 1))
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except _PORT_ERRORS as exc:
             raise self._lost(exc) from None
         self.bytes_read += len(data)
         return bytes(data)

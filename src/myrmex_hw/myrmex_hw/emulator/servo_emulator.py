@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 import ctypes
 import os
 import random
@@ -144,6 +144,15 @@ class ServoEmulator(PtyDevice):
                 self._vanish_for = fault.duration
             else:
                 self.faults.append((time.monotonic() + fault.after, fault))
+
+    def hold(self, ticks: Mapping[int, float]) -> None:
+        """Put servos at rest at ``ticks`` (id -> tick): position and goal."""
+        t = time.monotonic()
+        with self._lock:
+            for i, tick in ticks.items():
+                servo = self.servos[i]
+                servo.at(t)
+                servo.pos = servo.goal = float(tick)
 
     def clear_faults(self) -> None:
         """Remove every fault."""
