@@ -16,7 +16,6 @@ import pytest
 from myrmex_hw import hmi
 from myrmex_hw.bus import SerialDynamixelBus, SerialHmiBus
 from myrmex_hw.emulator.faults import Fault, parse_fault
-from myrmex_hw.emulator.process import EmulatorProcess
 from myrmex_hw.emulator.servo_emulator import ServoEmulator
 from myrmex_hw.errors import TransportError
 from myrmex_hw.transport import SerialTransport
@@ -182,11 +181,8 @@ def test_port_vanishes_and_comes_back(tmp_path, protocol):
 
 
 def test_dynamixel_sdk_talks_to_the_emulator():
-    """The vendor SDK, unmodified, over the pty: an independent check of the emulator.
-
-    The SDK waits about 34 ms for a reply, so the emulator gets a process of its own (in a
-    thread of this one, a busy machine made it miss that now and then)."""
-    emu = EmulatorProcess(ServoEmulator, 'dynamixel', IDS)
+    """The vendor SDK, unmodified, over the pty: an independent check of the emulator."""
+    emu = ServoEmulator('dynamixel', IDS).start()
     port = dynamixel_sdk.PortHandler(emu.path)
     try:
         assert port.openPort()

@@ -117,6 +117,8 @@ class ServoEmulator(PtyDevice):
         start = neutral if initial is None else float(initial)
         self.servos = {i: EmulatedServo(i, start, max_speed_dps * per_deg) for i in ids}
         self.return_delay = return_delay
+        if protocol == 'dynamixel':
+            dxl.crc16(b'')  # builds the CRC table now, not within the first reply's time
         self.rng = random.Random(seed)
         self.faults: list[tuple[float, Fault]] = []
         super().__init__(link)
