@@ -8,6 +8,7 @@ the controller core over that bag must give the recorded joint_commands to 1e-9.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import os
 from pathlib import Path
@@ -15,7 +16,7 @@ import signal
 import subprocess
 from typing import Any
 
-from geometry_msgs.msg import TwistStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -32,7 +33,13 @@ from myrmex_kinematics import load_model
 pytestmark = pytest.mark.integration
 
 
-def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> None:
+def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path,
+                          door: bool = False) -> None:
+    """Record a controller run; with ``door`` the references make the door act: a
+    ``body_pose`` 10 m high, then tilted beyond ``pose_max_tilt``, with a quaternion of norm
+    1.004 (normalised, then clamped), and a swing target for leg 1 far enough to be rate-limited;
+    the IMU and joint states then come at 25 Hz and their staleness never holds the
+    controller (a loaded machine may leave it a second behind them), so the door decides."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(rclpy_context.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     exe = str(find_executable('myrmex_bag', 'myrmex_bag', env))
@@ -45,7 +52,10 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> N
         js_pub = node.create_publisher(JointState, '/joint_states', reliable)
         swing_pub = node.create_publisher(JointState, '/gait/swing_targets', reliable)
         twist_pub = node.create_publisher(TwistStamped, '/gait/body_twist', reliable)
+        pose_pub = node.create_publisher(PoseStamped, '/body_pose', reliable)
         q = list(load_model().q_stand.reshape(18))
+        stand = list(q)
+        tilt_from: float | None = None
 
         def on_command(msg: JointState) -> None:
             q[:] = list(msg.position)
@@ -69,7 +79,22 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> N
             now = node.get_clock().now().to_msg()
             swing = JointState()
             swing.header.stamp = now
-            swing_pub.publish(swing)  # no leg in swing: all six in stance
+            if door and int(now.sec * 2 + now.nanosec // 500_000_000) % 2:
+                # Leg 1 in swing towards a target 1.2 rad away: more than a tick allows.
+                swing.name = list(JOINT_NAMES[:3])
+                swing.position = [stand[0], stand[1] + 1.2, stand[2] - 0.8]
+            swing_pub.publish(swing)  # else no leg in swing: all six in stance
+            if door:
+                # First 10 m high (clamped to pose_max_height), then the default height with
+                # a 0.3 rad roll (clamped to pose_max_tilt): each reachable once clamped.
+                high = tilt_from is None or now.sec + 1e-9 * now.nanosec < tilt_from
+                pose = PoseStamped()
+                pose.header.stamp, pose.header.frame_id = now, 'base_link'
+                pose.pose.position.z = 10.0 if high else math.nan
+                x, y, z, w = (1.004 * c for c in roll_pitch_to_quat(0.0 if high else 0.3, 0.0))
+                o = pose.pose.orientation
+                o.x, o.y, o.z, o.w = x, y, z, w
+                pose_pub.publish(pose)
             twist = TwistStamped()
             twist.header.stamp, twist.header.frame_id = now, 'base_link'
             twist.twist.linear.x = 0.01
@@ -81,13 +106,19 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path) -> N
                        for t in ('/joint_commands', '/posture/tick_inputs', '/imu/data',
                                  '/parameter_events'))
 
+        # pose_max_tilt 0.1 rad: a clamped roll the body reaches step by step (at 0.35 rad the
+        # stance cannot take it in one tick and holds, whatever the clamp).
+        never_stale = ({'imu_timeout': 0.0, 'joint_states_timeout': 0.0, 'pose_max_tilt': 0.1}
+                       if door else {})
         launch_nodes([NodeLaunch('myrmex_control', 'posture_controller', 'posture_controller',
-                                 ('posture_controller.yaml',))],
+                                 ('posture_controller.yaml',), never_stale)],
                      wait_topics=['/joint_commands', '/posture/tick_inputs'])
         assert rclpy_context.spin_until(recorder_listens, 30.0)
-        node.create_timer(0.01, publish_inputs)
+        node.create_timer(0.04 if door else 0.01, publish_inputs)
         node.create_timer(0.05, publish_gait)
         rclpy_context.spin_for(1.5)
+        now = node.get_clock().now().nanoseconds * 1e-9
+        tilt_from = now
         client = node.create_client(SetParameters, '/posture_controller/set_parameters')
         assert client.wait_for_service(timeout_sec=10.0)
         future = client.call_async(SetParameters.Request(parameters=[Parameter(
@@ -126,6 +157,22 @@ def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
                          timeout=120, check=False)
     assert cli.returncode == 0, cli.stdout + cli.stderr
     assert cli.stdout.strip().endswith('PASS')
+
+
+def test_rerun_replays_the_door(rclpy_context: Any, launch_nodes: Any, tmp_path: Path) -> None:
+    """The node's reference clamps, quaternion normalisation and rate limit are re-run too."""
+    bag = tmp_path / 'door'
+    record_controller_run(rclpy_context, launch_nodes, bag, door=True)
+    report = rerun_bag(bag)
+    assert report.passed, report.summary()
+    assert report.compared >= 10
+    # Each part of the door decided commands: with another clamp, or another servo speed,
+    # the re-run no longer gives the recorded commands.
+    assert not rerun_bag(bag, overrides={'pose_max_height': 0.15}).passed
+    assert not rerun_bag(bag, overrides={'pose_max_tilt': 0.05}).passed
+    model = load_model()
+    assert not rerun_bag(bag, model=replace(model, max_joint_speed=3 * model.max_joint_speed)
+                         ).passed
 
 
 def late_copy(bag: Path, dest: Path, skip_fraction: float) -> Path:

@@ -14,6 +14,14 @@ then every ``/parameter_events`` entry of the controller, in order of the contro
 times (so runtime gain changes are replayed between the ticks they fell between), then
 ``overrides``.
 
+The node's door is replayed with the parameters of the time: an ``imu/data`` or
+``body_pose`` quaternion further than ``quat_tolerance`` from unit norm, a non-finite
+``body_pose`` height, ``joint_states`` with a non-finite position and a non-finite
+``gait/body_twist`` are refused (a refused ``joint_states`` is not merged); a ``body_pose`` is
+clamped to ``pose_min_height``..``pose_max_height`` and ``+-pose_max_tilt``; every command is
+rate-limited to the robot description's servo speed times ``period`` from the previous one,
+and the limited command becomes the state, as the node does.
+
 The core state (the last command and the legs in swing) is seeded from a recorded command:
 the last one before the first tick record, or else the first tick's own (that tick is then
 not compared), so a bag that starts after the controller did re-runs too. A tick naming an
@@ -26,7 +34,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import os
 import sys
@@ -37,8 +45,15 @@ import numpy as np
 from myrmex_bag.decode import decoder, stamp_ns
 from myrmex_bag.errors import BagError
 from myrmex_bag.reader import BagReader
+from myrmex_control.input_gate import (
+    ReferenceLimits,
+    clamp_reference,
+    rate_limit,
+    unit_quaternion,
+)
 from myrmex_control.posture import (
     INPUT_KEYS,
+    BodyPoseRef,
     PostureCore,
     PostureInputs,
     PostureState,
@@ -205,6 +220,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     stamp_range: dict[str, tuple[int, int]] = {}
     ticks: list[tuple[int, int, Any]] = []
     events: list[tuple[int, dict[str, Any]]] = []
+    received: list[tuple[str, int, int, Any]] = []  # (key, stamp, log time, message)
     for message in reader.messages(wanted):
         decoded = decoder(topics[message.topic].type)(message.data)
         if message.topic == tick_topic:
@@ -224,11 +240,9 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             key = input_topics[message.topic]
             stamp = stamp_ns(decoded)
             assert stamp is not None
-            sample = input_from_msg(key, decoded, js_positions, js_efforts)
             low, high = stamp_range.get(key, (stamp, stamp))
             stamp_range[key] = (min(low, stamp), max(high, stamp))
-            if sample is not None:
-                inputs.add(key, stamp, message.log_time_ns, sample)
+            received.append((key, stamp, message.log_time_ns, decoded))
 
     snapshots = [(t, v) for t, node, v in reader.parameter_snapshots() if node == node_name]
     report = RerunReport(ticks=len(ticks), tolerance=tolerance, max_unverified=max_unverified,
@@ -236,20 +250,17 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     events.extend(snapshots[1:])
     events.sort(key=lambda e: e[0])
     robot = model if model is not None else load_model()
-    values: dict[str, Any] = dict(TABLE.defaults())
+    initial: dict[str, Any] = dict(TABLE.defaults())
     if snapshots:
-        values.update({k: v for k, v in snapshots[0][1].items() if k in values})
+        initial.update({k: v for k, v in snapshots[0][1].items() if k in initial})
         report.snapshot = True
-    event_index = 0
-
-    def config_at(publish_time: int) -> Any:
-        nonlocal event_index
-        while event_index < len(events) and events[event_index][0] <= publish_time:
-            values.update({k: v for k, v in events[event_index][1].items() if k in values})
-            event_index += 1
-        merged = dict(values)
-        merged.update(overrides or {})
-        return config_from_params(merged)
+    door_values = _Parameters(initial, events, overrides)
+    for key, stamp, log_time, decoded in received:
+        sample = _through_door(key, decoded, door_values.at(log_time), js_positions, js_efforts)
+        if sample is not None:
+            inputs.add(key, stamp, log_time, sample)
+    values = _Parameters(initial, events, overrides)
+    max_speed = float(robot.max_joint_speed)
 
     # Whether the bag holds the controller's first tick cannot be told from the bag, so the
     # state is unknown until a recorded command seeds it: the first tick with a recorded
@@ -268,7 +279,8 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     for log_time, publish_time, record in ticks:
         tick_ns = int(record.message)
         stamps = {kv.key: kv.value for kv in record.values}
-        config = config_at(publish_time)
+        merged = values.at(publish_time)
+        config = config_from_params(merged)
         if core is None or config != core_config:
             core, core_config = PostureCore(robot, config), config
         used: dict[str, Any] = {}
@@ -299,7 +311,17 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             state = _seed(recorded, used['swing_targets'])
             state_known = True
             continue
+        q_before = state.q_cmd
+        if q_before is None and used['joint_states'] is not None:
+            q_before = used['joint_states'].q
         cmd, state = core.tick(tick_ns * 1e-9, state, PostureInputs(**used))
+        if cmd.q is not None and q_before is not None:
+            # The node's output limit: no joint moves more than the servo can in one period.
+            period = float(merged['period'])
+            q_lim, n_cut = rate_limit(cmd.q, q_before, max_speed * period)
+            if n_cut:
+                cmd = replace(cmd, q=q_lim, qdot=(q_lim - q_before) / period)
+                state = replace(state, q_cmd=q_lim)
         if recorded is None:
             if cmd.q is not None:
                 report.commands_not_recorded += 1
@@ -317,6 +339,55 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
         if err > tolerance and len(report.mismatches) < 20:
             report.mismatches.append((tick_ns, err))
     return report
+
+
+class _Parameters:
+    """The controller's parameter values over time: ``initial``, then ``events`` (sorted by
+    time) up to the time asked, then ``overrides``. Times asked must not decrease."""
+
+    def __init__(self, initial: Mapping[str, Any], events: Sequence[tuple[int, dict[str, Any]]],
+                 overrides: Mapping[str, Any] | None) -> None:
+        self._values = dict(initial)
+        self._events = events
+        self._next = 0
+        self._overrides = dict(overrides or {})
+
+    def at(self, t_ns: int) -> dict[str, Any]:
+        while self._next < len(self._events) and self._events[self._next][0] <= t_ns:
+            self._values.update({k: v for k, v in self._events[self._next][1].items()
+                                 if k in self._values})
+            self._next += 1
+        merged = dict(self._values)
+        merged.update(self._overrides)
+        return merged
+
+
+def _through_door(key: str, msg: Any, params: Mapping[str, Any], positions: Any,
+                  efforts: Any) -> Any:
+    """The core input the node stores for ``msg`` (as its callbacks do), or None if refused."""
+    if key in ('imu', 'body_pose'):
+        o = msg.orientation if key == 'imu' else msg.pose.orientation
+        q, _ = unit_quaternion(o.x, o.y, o.z, o.w, float(params['quat_tolerance']))
+        if q is None:
+            return None
+    if key == 'joint_states' and not all(math.isfinite(p) for p in msg.position):
+        return None
+    if key == 'body_twist':
+        lin, ang = msg.twist.linear, msg.twist.angular
+        if not all(math.isfinite(v) for v in (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)):
+            return None
+    if key == 'body_pose' and math.isinf(float(msg.pose.position.z)):
+        return None
+    sample = input_from_msg(key, msg, positions, efforts)
+    if key == 'body_pose' and sample is not None:
+        limits = ReferenceLimits(float(params['pose_min_height']),
+                                 float(params['pose_max_height']),
+                                 float(params['pose_max_tilt']))
+        height, roll, pitch, note = clamp_reference(sample.height, sample.roll, sample.pitch,
+                                                    limits)
+        if note:
+            sample = BodyPoseRef(sample.stamp, height, roll, pitch)
+    return sample
 
 
 def _seed(command: Any, swing: Any) -> PostureState:
