@@ -72,6 +72,39 @@ def test_hmi_cycle_bytes_motion_and_reply(hmi_bus):
     assert wrong_commands(emu, {1600}) == []
 
 
+def test_hmi_silent_servo_reported_mid_cycle(hmi_bus):
+    """A silent servo reaches ``on_miss`` while the rest of its cycle is still on the wire;
+    a healthy bus never calls it."""
+    emu, bus = hmi_bus
+    misses: list[tuple[int, int]] = []  # (servo, bytes read back when reported)
+    bus.on_miss = lambda servo: misses.append((servo, bus.transport.bytes_read))
+    for _ in range(5):
+        assert not bus.cycle(dict.fromkeys(IDS, 1500)).timeouts
+    assert misses == []
+    emu.inject(Fault('silent', servo=5))
+    for _ in range(5):
+        before = bus.transport.bytes_read
+        result = bus.cycle(dict.fromkeys(IDS, 1500))
+        assert result.timeouts == [5]
+        servo, read = misses.pop()
+        assert misses == []
+        # Reported once the next frame's header followed servo 5's empty slots: 5 frames and
+        # 2 bytes into the 18-frame read-back.
+        assert servo == 5
+        assert read - before == 5 * hmi.FRAME_LEN + 2
+    emu.clear_faults()
+    # A reply byte lost: the slip shows where servo 5's frame should end, long before the
+    # read-back times out for want of that byte.
+    emu.inject(Fault('lose', servo=5))
+    for _ in range(3):
+        before = bus.transport.bytes_read
+        result = bus.cycle(dict.fromkeys(IDS, 1500))
+        assert 5 in result.errors and 5 not in result.positions
+        servo, read = misses.pop()
+        assert (servo, read - before) == (5, 5 * hmi.FRAME_LEN + 2)
+        assert misses == []
+
+
 def test_hmi_separate_read_mode():
     emu, _ = make('hmi')
     bus = SerialHmiBus(SerialTransport(emu.path, 19200, 2), IDS, hmi.ReadMode.SEPARATE)

@@ -278,10 +278,13 @@ class JointSample:
 
 @dataclass(frozen=True)
 class WorkerEvent:
-    """A change of the worker's state: ``lost``, ``reconnected``, ``error`` or ``crashed``."""
+    """A change of the worker's state: ``lost``, ``reconnected``, ``error`` or ``crashed``; or
+    ``miss``: ``servo``'s reply is missing or unusable, known before its cycle ends (its
+    sample follows)."""
 
     kind: str
     detail: str = ''
+    servo: int = 0
 
 
 Targets = Callable[[], dict[int, int] | None]
@@ -333,6 +336,10 @@ class BusWorker:
         self._release = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        bus.on_miss = self._miss
+
+    def _miss(self, servo: int) -> None:
+        self._put(WorkerEvent('miss', servo=servo))
 
     def start(self) -> None:
         """Start the thread."""

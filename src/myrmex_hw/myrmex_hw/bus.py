@@ -23,7 +23,7 @@ error of the servo it names, not as silence.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 import struct
 import time
@@ -76,9 +76,16 @@ def _expected_start(starts: Sequence[int | None], k: int) -> int:
 
 
 class ServoBus(Protocol):
-    """What the bridge needs from a servo bus (ids and ticks)."""
+    """What the bridge needs from a servo bus (ids and ticks).
+
+    ``on_miss``, when set, is called from within :meth:`cycle` with the id of a servo whose
+    reply is already known to be missing or unusable while the rest of the cycle is still on
+    the wire (HMI: empty reply slots, or a framing slip right after them), so the fault is
+    reported before the cycle ends; the cycle's result lists it as well.
+    """
 
     ids: tuple[int, ...]
+    on_miss: Callable[[int], None] | None
 
     def open(self) -> None:
         """Open the port. Raises TransportError."""
@@ -125,6 +132,7 @@ class SerialHmiBus:
         self.speed = speed
         self.plausible = plausible
         self.margin = margin
+        self.on_miss: Callable[[int], None] | None = None
 
     def open(self) -> None:
         """Open the port and drop stale input."""
@@ -143,14 +151,39 @@ class SerialHmiBus:
         per = 2 if self.read_mode is hmi.ReadMode.SEPARATE else 1
         return self._wire(per * len(self.ids))
 
-    def _exchange(self, frames: list[bytes]) -> list[bytes | str | None]:
+    def _read_back(self, frames: list[bytes], watch: Mapping[int, int]) -> bytes:
+        """The read-back of ``frames``, one frame at a time: a frame of ``watch`` (frame index
+        -> servo id) whose echo sits where it should, but with nobody in its reply slots or
+        without the next frame's header 7 bytes later (a reply byte lost or inserted), goes
+        to :attr:`on_miss` at once; the full check of the read-back follows."""
+        n = sum(len(f) for f in frames)
+        deadline = time.monotonic() + self._wire(len(frames)) + self.margin
+        rx = b''
+        k = 0  # next frame to look at
+        while len(rx) < n:
+            want = min(n, (k + 1) * hmi.FRAME_LEN + 2) - len(rx) if watch else n - len(rx)
+            chunk = self.transport.read(max(1, want), max(0.0, deadline - time.monotonic()))
+            if not chunk:
+                break
+            rx += chunk
+            while k + 1 < len(frames) and len(rx) >= (k + 1) * hmi.FRAME_LEN + 2:
+                begin, end = k * hmi.FRAME_LEN, (k + 1) * hmi.FRAME_LEN
+                if (k in watch and self.on_miss is not None
+                        and rx[begin:begin + hmi.REQUEST_LEN] == frames[k][:hmi.REQUEST_LEN]
+                        and (rx[end:end + 2] != frames[k + 1][:2]  # a framing slip
+                             or rx[begin + hmi.REQUEST_LEN:end] == b'\x00\x00')):  # silence
+                    self.on_miss(watch[k])
+                k += 1
+        return rx
+
+    def _exchange(self, frames: list[bytes],
+                  watch: Mapping[int, int] | None = None) -> list[bytes | str | None]:
         """Send frames back to back; each frame's 7 read-back bytes, an error text when they
         cannot be trusted (a framing slip), or None when nothing came back for it."""
         tx = b''.join(frames)
         self.transport.discard_input()
         self.transport.write(tx)
-        timeout = self._wire(len(frames)) + self.margin
-        rx = self.transport.read(len(tx), timeout)
+        rx = self._read_back(frames, watch or {})
         if len(rx) == len(tx):
             # A byte inserted anywhere leaves one more behind: wait two byte times for it.
             rx += self.transport.read(8, wire_time(2, self.transport.baudrate,
@@ -239,7 +272,7 @@ class SerialHmiBus:
             else:
                 frames.append(hmi.set_speed_read_position(i, self.speed))
             reads.append((len(frames) - 1, i))
-        got = self._exchange(frames)
+        got = self._exchange(frames, dict(reads) if self.on_miss is not None else None)
         result = CycleResult(written=written, resyncs=self.last_resyncs,
                              wire_time=self._wire(len(frames)))
         for k, i in reads:
@@ -280,6 +313,7 @@ class SerialDynamixelBus:
         self.echo = echo
         self.margin = margin
         self.reader = dxl.PacketReader()
+        self.on_miss: Callable[[int], None] | None = None  # statuses are read to the end
 
     def open(self) -> None:
         """Open the port and drop stale input."""
@@ -433,6 +467,7 @@ class MockServoBus:
         self.goals: dict[int, int] = dict(self.positions)
         self.max_step = max_step
         self.fail_open = fail_open
+        self.on_miss: Callable[[int], None] | None = None  # every servo answers
         self.released = False
         self.is_open = False
         self.log: list[dict[int, int]] = []

@@ -8,9 +8,10 @@ without ros2cli have no other way to drive the transitions.
 ``joint_states`` carries only readings that passed the bus's frame checks
 (:mod:`myrmex_hw.bus`) and the plausibility filter (:class:`myrmex_hw.bridge.ReadingFilter`);
 a joint whose reading failed is left out of that cycle's message. ``/diagnostics`` is
-checked every 0.1 s wall and after every faulty bus cycle, and published on change: over the
-last second of cycles, ERROR when the port is lost, the bus thread died, or a servo had half
-or more of its readings missing or rejected (:data:`ERROR_RATIO`); WARN from 5 %
+checked every 0.1 s wall, after every faulty bus cycle and, on HMI, as soon as a servo's
+reply slots pass on the wire empty or out of frame (mid-cycle), and published on change:
+over the last second of cycles, ERROR when the port is lost, the bus thread died, or a servo
+had half or more of its readings missing or rejected (:data:`ERROR_RATIO`); WARN from 5 %
 (:data:`WARN_RATIO`), or when the command watchdog fired; OK otherwise, so it clears one
 second after the fault ends.
 """
@@ -122,6 +123,7 @@ class ServoBridgeNode(LifecycleNode):
         self._windows: dict[int, WindowedRate] = {}
         self._resyncs = WindowedRate(1.0)
         self._last_fault = ''
+        self._missed: set[int] = set()  # servos counted as missing before their cycle ended
 
     def _on_params(self, values: Any) -> None:
         # command_timeout and reject_margin act in the gate; watchdog_action is read when the
@@ -336,6 +338,15 @@ class ServoBridgeNode(LifecycleNode):
         elif event.kind == 'reconnected':
             self._lost = False
             self.get_logger().info(f'servo bus reconnected: {event.detail}')
+        elif event.kind == 'miss':
+            # Counted now, so the status changes within the cycle that saw the silence.
+            window = self._windows.get(event.servo)
+            if window is not None and event.servo not in self._missed:
+                window.add(time.monotonic(), bad=1)
+                self._missed.add(event.servo)
+                self._last_fault = 'no answer or a framing slip'
+                if self._diag is not None:
+                    self._diag.check()
         elif event.kind == 'crashed':
             self.get_logger().fatal(f'servo bus thread died, no more commands reach the bus: '
                                     f'{event.detail}')
@@ -345,10 +356,13 @@ class ServoBridgeNode(LifecycleNode):
         result, wall = sample.result, time.monotonic()
         bad_ids = set(result.timeouts) | set(result.errors) | set(sample.implausible)
         for i, window in self._windows.items():
+            if i in self._missed:
+                continue  # already counted by its 'miss' event
             if i in bad_ids:
                 window.add(wall, bad=1)
             elif i in result.positions:
                 window.add(wall, good=1)
+        self._missed.clear()
         self._resyncs.add(wall, good=1, bad=result.resyncs)
         if sample.implausible:
             self._last_fault = f'implausible reading: {next(iter(sample.implausible.values()))}'
