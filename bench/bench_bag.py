@@ -129,7 +129,7 @@ def bench_replay(root: Path, domain: int) -> None:
                     zip(received, received[1:], recorded, recorded[1:], strict=False))
     p90 = errors[int(0.9 * len(errors))]
     figure('bench_bag', 'replay interval error, median', statistics.median(errors), 'ms',
-           at_most=1.0, source='test_replay_keeps_the_recorded_intervals')
+           at_most=1.0, source='the player paces to 1 ms')
     OUT.write(f'replay at rate 1: {len(received)}/{len(recorded)} messages, interval error '
               f'median {statistics.median(errors):.3f} ms, p90 {p90:.3f} ms, '
               f'max {errors[-1]:.3f} ms\n')

@@ -188,26 +188,31 @@ def write_timing_bag(path: Path, count: int = 150) -> list[int]:
     return times
 
 
-def test_replay_keeps_the_recorded_intervals(rclpy_context: Any, bag_cli: Any,
-                                             tmp_path: Path) -> None:
+def test_replay_plays_every_message_in_order_and_paced(rclpy_context: Any, bag_cli: Any,
+                                                        tmp_path: Path) -> None:
+    # What does not depend on the machine's load: every message, in order, published with
+    # increasing stamps, and paced (the player publishes no message before its time, so the
+    # replay spans the recording; load can only stretch it). How closely the intervals are
+    # kept is a number for bench/bench_bag.py ('replay interval error').
     bag = tmp_path / 'timing'
     recorded = write_timing_bag(bag)
     node = rclpy_context.node('timing_listener')
-    received: list[int] = []
-    node.create_subscription(JointState, '/joint_states',
-                             lambda msg, info: received.append(info['received_timestamp']),
-                             QoSProfile(depth=200))
+    received: list[tuple[int, int]] = []
+    node.create_subscription(
+        JointState, '/joint_states',
+        lambda msg, info: received.append((round(msg.position[0] * 100),
+                                           info['source_timestamp'])),
+        QoSProfile(depth=200))
     player = bag_cli('play', str(bag), '--topics', '/joint_states',
                      '--wait-for-subscribers', '30')
     assert rclpy_context.spin_until(lambda: player.poll() is not None, 60.0)
     rclpy_context.spin_for(0.2)
     assert player.returncode == 0, output(player)
-    assert len(received) == len(recorded)
-    errors = [abs((b - a) - (d - c)) for a, b, c, d in
-              zip(received, received[1:], recorded, recorded[1:], strict=False)]
-    median = statistics.median(errors)
-    p90 = sorted(errors)[int(0.9 * len(errors))]
-    assert median < 1_000_000, f'median {median / 1e6:.3f} ms, p90 {p90 / 1e6:.3f} ms'
+    assert [i for i, _ in received] == list(range(len(recorded)))
+    published = [t for _, t in received]
+    assert all(a < b for a, b in zip(published, published[1:], strict=False))
+    # Generous: the first message may be late by up to half the recording's span.
+    assert published[-1] - published[0] >= 0.5 * (recorded[-1] - recorded[0])
 
 
 def test_play_selection_remap_offset_rate_and_clock(rclpy_context: Any, bag_cli: Any,

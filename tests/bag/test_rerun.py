@@ -8,6 +8,7 @@ the controller core over that bag must give the recorded joint_commands to 1e-9.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 import math
 import os
@@ -16,6 +17,7 @@ import signal
 import subprocess
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -31,6 +33,9 @@ from myrmex_control.rerun import rerun_bag
 from myrmex_kinematics import load_model
 
 pytestmark = pytest.mark.integration
+
+#: Ticks on new inputs before and after the runtime gain change (about 1 s each at 75 ms).
+LIVE_TICKS = 12
 
 
 def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path,
@@ -61,6 +66,20 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path,
             q[:] = list(msg.position)
 
         node.create_subscription(JointState, '/joint_commands', on_command, reliable)
+        # Ticks that ran on a new IMU sample and new joint_states (not holding on stale
+        # inputs, as a starved controller does): the re-run is only sensitive to the gains
+        # on those, so each phase lasts until it has enough of them, however slow the machine.
+        live = [0]
+        last: dict[str, str] = {}
+
+        def on_tick(msg: DiagnosticStatus) -> None:
+            stamps = {kv.key: kv.value for kv in msg.values}
+            if all(stamps.get(k, 'none') not in ('none', last.get(k)) for k in
+                   ('imu', 'joint_states')):
+                live[0] += 1
+            last.update(stamps)
+
+        node.create_subscription(DiagnosticStatus, '/posture/tick_inputs', on_tick, reliable)
 
         def publish_inputs() -> None:
             now = node.get_clock().now()
@@ -116,7 +135,7 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path,
         assert rclpy_context.spin_until(recorder_listens, 30.0)
         node.create_timer(0.04 if door else 0.01, publish_inputs)
         node.create_timer(0.05, publish_gait)
-        rclpy_context.spin_for(1.5)
+        assert rclpy_context.spin_until(lambda: live[0] >= LIVE_TICKS, 120.0), live
         now = node.get_clock().now().nanoseconds * 1e-9
         tilt_from = now
         client = node.create_client(SetParameters, '/posture_controller/set_parameters')
@@ -126,10 +145,13 @@ def record_controller_run(rclpy_context: Any, launch_nodes: Any, bag: Path,
                                                  double_value=0.6))]))
         assert rclpy_context.spin_until(future.done, 10.0)
         assert future.result().results[0].successful
-        rclpy_context.spin_for(1.5)
+        live[0] = 0
+        assert rclpy_context.spin_until(lambda: live[0] >= LIVE_TICKS, 120.0), live
     finally:
         recorder.send_signal(signal.SIGINT)
-        assert recorder.wait(timeout=30) == 0
+        code = recorder.wait(timeout=30)
+        assert recorder.stdout is not None
+        assert code == 0, recorder.stdout.read().decode(errors='replace')
 
 
 @pytest.fixture
@@ -142,7 +164,7 @@ def controller_bag(rclpy_context: Any, launch_nodes: Any, tmp_path: Path) -> Pat
 def test_rerun_reproduces_the_recorded_commands(controller_bag: Path) -> None:
     report = rerun_bag(controller_bag)
     assert report.passed, report.summary()
-    assert report.compared >= 10  # about 40 ticks in 3 s; fewer on a loaded machine
+    assert report.compared >= LIVE_TICKS
     assert report.max_error <= 1e-9
     assert report.parameter_events >= 1  # the k_pitch change was replayed
     assert report.snapshot  # the recorder asked the controller for its parameters
@@ -175,32 +197,96 @@ def test_rerun_replays_the_door(rclpy_context: Any, launch_nodes: Any, tmp_path:
                          ).passed
 
 
-def late_copy(bag: Path, dest: Path, skip_fraction: float) -> Path:
-    """A copy of ``bag`` without its first messages: a recorder started late."""
+def copy_bag(bag: Path, dest: Path, skip_fraction: float = 0.0,
+             extra: Sequence[tuple[str, bytes, int]] = (),
+             snapshots: Sequence[tuple[int, str, dict[str, Any]]] | None = None) -> Path:
+    """A copy of ``bag`` without its first messages (a recorder started late), with the
+    ``extra`` ``(topic, data, time)`` messages written in among them and ``snapshots``
+    ``(time, node, values)`` instead of the bag's if given."""
     from myrmex_bag.reader import BagReader
     from myrmex_bag.writer import BagWriter
 
     reader = BagReader(bag)
     messages = list(reader.messages())
     cut = messages[int(len(messages) * skip_fraction)].log_time_ns
+    kept = [(m.log_time_ns, m.topic, m.data, m.publish_time_ns, m.sequence)
+            for m in messages if m.log_time_ns >= cut]
+    kept += [(t, topic, data, t, 0) for topic, data, t in extra]
     with BagWriter(dest) as writer:
         for info in reader.topics.values():
             writer.add_topic(info.name, info.type, info.offered_qos_profiles,
                              info.type_description_hash)
-        for t, node, values in reader.parameter_snapshots():
+        for t, node, values in (reader.parameter_snapshots() if snapshots is None
+                                else snapshots):
             writer.add_parameters(node, values, t)
-        for m in messages:
-            if m.log_time_ns >= cut:
-                writer.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns, m.sequence)
+        for log_time, topic, data, publish_time, sequence in sorted(kept, key=lambda m: m[0]):
+            writer.write(topic, data, log_time, publish_time, sequence)
     return dest
 
 
 def test_rerun_of_a_bag_that_starts_mid_run(controller_bag: Path, tmp_path: Path) -> None:
     # Cut before the runtime k_pitch change (half-way through the inputs), so that the
     # copied start-up snapshot plus the recorded change still describe the controller.
-    report = rerun_bag(late_copy(controller_bag, tmp_path / 'late', 0.3))
+    report = rerun_bag(copy_bag(controller_bag, tmp_path / 'late', 0.3))
     assert report.passed, report.summary()
     assert report.resynced + report.outside_inputs >= 1 and report.compared >= 3
+
+
+def parameter_event(time_ns: int, name: str, value: float, declared: bool) -> bytes:
+    """A serialized /parameter_events message of the controller, sent at ``time_ns``."""
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.serialization import serialize_message
+
+    parameter = Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+    event = ParameterEvent(node='/posture_controller')
+    (event.new_parameters if declared else event.changed_parameters).append(parameter)
+    event.stamp.sec, event.stamp.nanosec = divmod(time_ns, 10**9)
+    return bytes(serialize_message(event))
+
+
+def controller_snapshot(bag: Path) -> tuple[int, dict[str, Any]]:
+    from myrmex_bag.reader import BagReader
+
+    (snapshot,) = [(t, v) for t, node, v in BagReader(bag).parameter_snapshots()
+                   if node == '/posture_controller']
+    return snapshot
+
+
+def test_a_declaration_older_than_the_snapshot_does_not_undo_it(controller_bag: Path,
+                                                                tmp_path: Path) -> None:
+    # A /parameter_events declaration states a start-up value: one recorded before the
+    # snapshot does not undo the snapshot's value (the bag may have missed a change in
+    # between), and it is not a change.
+    asked, _ = controller_snapshot(controller_bag)
+    declared = copy_bag(controller_bag, tmp_path / 'declared', extra=[
+        ('/parameter_events', parameter_event(asked - 1000, 'k_roll', 0.3, True), asked - 1000)])
+    report = rerun_bag(declared)
+    assert report.passed, report.summary()
+    assert report.parameter_events == rerun_bag(controller_bag).parameter_events == 1
+
+
+def test_a_snapshot_answered_after_a_recorded_change_keeps_it(controller_bag: Path,
+                                                              tmp_path: Path) -> None:
+    # Under load the recorder may ask for the snapshot only after the runtime k_pitch change;
+    # the snapshot then holds the new value, the declarations the start one, and each
+    # applies in its place.
+    from myrmex_bag.decode import decoder
+    from myrmex_bag.reader import BagReader
+
+    reader = BagReader(controller_bag)
+    decode = decoder('rcl_interfaces/msg/ParameterEvent')
+    (change,) = [m.publish_time_ns for m in reader.messages(['/parameter_events'])
+                 if decode(m.data).changed_parameters]
+    _, values = controller_snapshot(controller_bag)
+    first = next(iter(reader.messages())).log_time_ns - 1000
+    late = copy_bag(controller_bag, tmp_path / 'late_snapshot', extra=[
+        ('/parameter_events', parameter_event(first, name, float(values[name]), True), first)
+        for name in ('k_pitch', 'k_roll')], snapshots=[
+        (change + 1_000_000, '/posture_controller', {**values, 'k_pitch': 0.6})])
+    report = rerun_bag(late)
+    assert report.passed, report.summary()
+    assert report.parameter_events == 1
 
 
 def test_rerun_needs_tick_inputs(tmp_path: Path) -> None:

@@ -10,9 +10,10 @@ the same bag gives the same commands, to ``tolerance`` (1e-9 rad by default).
 
 Parameters come from the table defaults, then the controller's parameter snapshot that
 ``myrmex_bag record`` stores (asked through the parameter services when the node appeared),
-then every ``/parameter_events`` entry of the controller, in order of the controller's send
-times (so runtime gain changes are replayed between the ticks they fell between), then
-``overrides``.
+then every ``/parameter_events`` entry of the controller and every later snapshot, in time
+order (the controller's send times; a snapshot's time is when the recorder asked), so runtime
+gain changes are replayed between the ticks they fell between, then ``overrides``. A
+declaration is a start-up value, applied in its place but not counted as a change.
 
 The node's door is replayed with the parameters of the time: an ``imu/data`` or
 ``body_pose`` quaternion further than ``quat_tolerance`` from unit norm, a non-finite
@@ -221,6 +222,7 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
     ticks: list[tuple[int, int, Any]] = []
     events: list[tuple[int, dict[str, Any]]] = []
     received: list[tuple[str, int, int, Any]] = []  # (key, stamp, log time, message)
+    changes = 0
     for message in reader.messages(wanted):
         decoded = decoder(topics[message.topic].type)(message.data)
         if message.topic == tick_topic:
@@ -231,11 +233,13 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
             commands[stamp] = decoded
         elif message.topic == '/parameter_events':
             if decoded.node == node_name:
-                changes = {p.name: _parameter_value(p.value)
-                           for p in [*decoded.new_parameters, *decoded.changed_parameters]}
                 # Ordered against ticks by the controller's own send times: two topics of
-                # one process may arrive at the recorder in either order.
-                events.append((message.publish_time_ns, changes))
+                # one process may arrive at the recorder in either order. A declaration
+                # states a start-up value: applied in its place, but not a change.
+                events.append((message.publish_time_ns, {
+                    p.name: _parameter_value(p.value)
+                    for p in [*decoded.new_parameters, *decoded.changed_parameters]}))
+                changes += len(decoded.changed_parameters)
         else:
             key = input_topics[message.topic]
             stamp = stamp_ns(decoded)
@@ -246,8 +250,13 @@ def rerun_bag(bag_dir: str | os.PathLike[str], tolerance: float = 1e-9, namespac
 
     snapshots = [(t, v) for t, node, v in reader.parameter_snapshots() if node == node_name]
     report = RerunReport(ticks=len(ticks), tolerance=tolerance, max_unverified=max_unverified,
-                         parameter_events=sum(len(c) for _, c in events))
-    events.extend(snapshots[1:])
+                         parameter_events=changes)
+    # Every snapshot takes its place among the events too (stamped when the recorder asked,
+    # on the system clock like the controller's send times), the first one also serving as
+    # the start values: a declaration recorded before it does not undo a change it holds but
+    # the bag missed, and a recorded declaration gives the ticks before a change recorded
+    # ahead of a late snapshot their start value.
+    events.extend(snapshots)
     events.sort(key=lambda e: e[0])
     robot = model if model is not None else load_model()
     initial: dict[str, Any] = dict(TABLE.defaults())

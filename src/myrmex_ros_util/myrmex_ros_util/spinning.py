@@ -14,11 +14,27 @@ Every Myrmex node's ``main`` is :func:`run_node`: init, build the node, spin it 
 :func:`spin`, shut down, and turn a configuration error at start into a fatal log line and exit
 code 1. rclpy is imported inside :func:`run_node` only, so the kinematics package imports
 without it.
+
+Signals: rclpy handles SIGINT and SIGTERM on a thread of its own, which triggers every
+executor's signal guard condition and then shuts the contexts down. :func:`run_node` joins that
+thread (``uninstall_signal_handlers``) before it destroys anything: an executor freed while the
+thread still walks the guard-condition list made ``rcl_trigger_guard_condition`` read freed
+memory and the process die with SIGSEGV after Ctrl-C (seen under CPU load, where the thread is
+descheduled between two triggers). A signal is never raised as ``KeyboardInterrupt`` inside a
+callback or the cleanup either (that could cut a bag's chunk or footer in half): once the node
+spins, SIGINT and SIGTERM only shut the context down and the spin returns between callbacks;
+while the node is being built, SIGINT and SIGTERM interrupt it as ``KeyboardInterrupt``; while
+it is being destroyed they are ignored. ``faulthandler`` is on, so a crash still prints the
+Python stack of every thread to stderr (the launcher's log).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import faulthandler
+import signal
+import sys
+from types import FrameType
 from typing import Any
 
 __all__ = ['TAKE_FAILURE', 'run_node', 'spin']
@@ -57,12 +73,43 @@ def spin(node: Any, executor: Any) -> int:
     return dropped
 
 
+class _SignalPolicy:
+    """The Python-level SIGINT/SIGTERM handler of :func:`run_node` (rclpy's chains to it).
+
+    ``starting``: a signal raises ``KeyboardInterrupt`` (building the node is interrupted);
+    ``running``: noted only (rclpy's thread shuts the context down, the spin returns);
+    ``stopping``: noted only (the cleanup runs to its end).
+    """
+
+    def __init__(self) -> None:
+        self.phase = 'starting'
+        self.received: list[int] = []
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        self.received.append(signum)
+        if self.phase == 'starting':
+            raise KeyboardInterrupt
+
+
+def _enable_faulthandler() -> None:
+    """Print every thread's Python stack to stderr on SIGSEGV, SIGFPE, SIGABRT, SIGBUS."""
+    if faulthandler.is_enabled() or sys.stderr is None:
+        return
+    try:
+        faulthandler.enable(all_threads=True)
+    except (AttributeError, ValueError, OSError) as exc:  # stderr has no file descriptor
+        sys.stderr.write(f'faulthandler not enabled: {exc}\n')
+
+
 def run_node(name: str, make: Callable[[], Any],
              startup_errors: tuple[type[BaseException], ...],
              args: Sequence[str] | None = None,
              start: Callable[[Any], int] | None = None,
              cleanup: Callable[[Any], None] | None = None) -> int:
     """The ``main`` of a node: ``rclpy.init``, build, spin until shutdown; the exit code.
+
+    Call it from the main thread (it sets the SIGINT and SIGTERM handlers; see the module
+    docstring for what a signal does in each phase).
 
     Args:
         name: logger name for the start-up failure.
@@ -80,15 +127,24 @@ def run_node(name: str, make: Callable[[], Any],
     import rclpy
     from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import (
+        SignalHandlerOptions,
+        get_current_signal_handlers_options,
+        uninstall_signal_handlers,
+    )
     from rclpy.utilities import ok
 
-    rclpy.init(args=None if args is None else list(args))
-    # Made before the node, which can take a while: an executor made on a context a signal
-    # has shut down fails half-built, with an error and a second one from its __del__.
-    executor = SingleThreadedExecutor()
+    _enable_faulthandler()
+    policy = _SignalPolicy()
+    # Before rclpy.init, so that rclpy's handlers chain to this one.
+    previous = {sig: signal.signal(sig, policy) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = 0
     try:
+        rclpy.init(args=None if args is None else list(args))
+        # Made before the node, which can take a while: an executor made on a context a signal
+        # has shut down fails half-built, with an error and a second one from its __del__.
+        executor = SingleThreadedExecutor()
         try:
             node = make()
         except startup_errors as exc:
@@ -96,7 +152,8 @@ def run_node(name: str, make: Callable[[], Any],
             return 1
         if start is not None:
             code = start(node)
-        if code == 0:
+        policy.phase = 'running'
+        if code == 0 and not policy.received:
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -105,9 +162,14 @@ def run_node(name: str, make: Callable[[], Any],
             raise
         # shut down by a signal while starting
     finally:
+        policy.phase = 'stopping'
+        if get_current_signal_handlers_options() != SignalHandlerOptions.NO:
+            uninstall_signal_handlers()  # joins rclpy's signal thread
         if node is not None:
             if cleanup is not None:
                 cleanup(node)
             node.destroy_node()
         rclpy.try_shutdown()  # type: ignore[attr-defined]  # exported, not in __all__
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code

@@ -222,6 +222,7 @@ class _Snapshot:
         self._list = recorder.create_client(ListParameters, f'{node}/list_parameters')
         self._get = recorder.create_client(GetParameters, f'{node}/get_parameters')
         self._names: list[str] = []
+        self._asked_ns = 0
 
     def step(self) -> None:
         if self.state == 'waiting' and self._list.service_is_ready() \
@@ -240,6 +241,7 @@ class _Snapshot:
             return
         self._names = list(result.result.names)
         self.state = 'getting'
+        self._asked_ns = time.time_ns()
         self._get.call_async(GetParameters.Request(names=self._names)).add_done_callback(
             self._on_get)
 
@@ -253,8 +255,9 @@ class _Snapshot:
                 py = parameter_value_to_python(value)
                 values[name] = list(py) if isinstance(py, list | tuple) or hasattr(
                     py, 'tolist') else py
-            # System time, like the publishers' source timestamps it is ordered against.
-            self.recorder.writer.add_parameters(self.node, values, time.time_ns())
+            # When asked (the values are at least that recent), on the system clock like the
+            # publishers' source timestamps they are ordered against.
+            self.recorder.writer.add_parameters(self.node, values, self._asked_ns)
         self._finish()
 
     def _finish(self) -> None:
