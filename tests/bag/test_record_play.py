@@ -203,8 +203,10 @@ def test_replay_plays_every_message_in_order_and_paced(rclpy_context: Any, bag_c
         lambda msg, info: received.append((round(msg.position[0] * 100),
                                            info['source_timestamp'])),
         QoSProfile(depth=200))
+    # --wait-for-subscribers sees the match on the player's side; the listener's side can
+    # match a few hundred ms later under load, and a volatile reader misses what came before.
     player = bag_cli('play', str(bag), '--topics', '/joint_states',
-                     '--wait-for-subscribers', '30')
+                     '--wait-for-subscribers', '30', '--delay', '1.0')
     assert rclpy_context.spin_until(lambda: player.poll() is not None, 60.0)
     rclpy_context.spin_for(0.2)
     assert player.returncode == 0, output(player)
