@@ -247,3 +247,12 @@ def test_two_emulated_graphs_of_one_user_on_two_domains_use_two_links(
             targets = [os.readlink(link) for graph in links for link in graph]
             assert all(link.exists() for graph in links for link in graph)
             assert len(set(targets)) == 4, targets  # four ptys, none shared
+
+
+def test_a_crash_or_a_sigkill_while_stopping_is_an_unclean_stop() -> None:
+    from myrmex_bringup.launch_command import unclean_stops
+
+    codes = {'sim': 0, 'gait_planner': -signal.SIGTERM, 'bag_recorder': -signal.SIGSEGV,
+             'posture_controller': -signal.SIGKILL, 'imu_fusion': 1}
+    assert unclean_stops(codes) == ['bag_recorder', 'posture_controller', 'imu_fusion']
+    assert unclean_stops({'sim': 0}) == []

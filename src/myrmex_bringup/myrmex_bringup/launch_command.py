@@ -186,7 +186,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if codes:
         launcher.emit('launch', 'stopped: ' + ', '.join(
             f'{name} {describe_returncode(code)}' for name, code in codes.items()))
+    unclean = unclean_stops(codes)
+    if unclean and status == 0:
+        launcher.emit('launch', f'did not stop cleanly: {", ".join(unclean)}')
+        status = 1
     return status
+
+
+def unclean_stops(codes: dict[str, int]) -> list[str]:
+    """The nodes whose exit code after a stop is a failure: a node stops with 0 (or dies of
+    the SIGTERM while still importing); anything else (a crash, the SIGKILL after the stop's
+    timeout) fails a run that had gone well."""
+    return [name for name, code in codes.items() if code not in (0, -signal.SIGTERM)]
 
 
 if __name__ == '__main__':
