@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 import ctypes
 import os
 import random
@@ -117,6 +117,8 @@ class ServoEmulator(PtyDevice):
         start = neutral if initial is None else float(initial)
         self.servos = {i: EmulatedServo(i, start, max_speed_dps * per_deg) for i in ids}
         self.return_delay = return_delay
+        if protocol == 'dynamixel':
+            dxl.crc16(b'')  # builds the CRC table now, not within the first reply's time
         self.rng = random.Random(seed)
         self.faults: list[tuple[float, Fault]] = []
         super().__init__(link)
@@ -144,6 +146,15 @@ class ServoEmulator(PtyDevice):
                 self._vanish_for = fault.duration
             else:
                 self.faults.append((time.monotonic() + fault.after, fault))
+
+    def hold(self, ticks: Mapping[int, float]) -> None:
+        """Put servos at rest at ``ticks`` (id -> tick): position and goal."""
+        t = time.monotonic()
+        with self._lock:
+            for i, tick in ticks.items():
+                servo = self.servos[i]
+                servo.at(t)
+                servo.pos = servo.goal = float(tick)
 
     def clear_faults(self) -> None:
         """Remove every fault."""
