@@ -473,3 +473,11 @@ def test_lead_time_targets_are_the_plan_ahead_and_after_touchdown_the_ground():
 def test_lead_time_is_validated():
     with pytest.raises(GaitError, match=r'lead_time: must be non-negative'):
         GaitConfig(lead_time=-0.01)
+
+
+def test_the_dataclass_defaults_are_the_parameter_defaults():
+    """GaitConfig() (what a planner built in code gets) is the node's default configuration:
+    one default for every setting, swing_mode included."""
+    from myrmex_control import gait_params
+
+    assert gait_params.config_from_params(gait_params.TABLE.validated(None)) == GaitConfig()

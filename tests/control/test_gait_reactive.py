@@ -62,3 +62,47 @@ def test_the_step_height_grows_with_the_footholds_met():
     plant.run(0.0, 2.0, (0.06, 0.0, 0.0))
     assert planner.step_height > planner.config.step_height + 0.015
     assert planner.step_height <= planner.config.max_step_height
+
+
+def test_after_a_stop_a_hanging_foot_is_lowered_until_all_six_carry_load():
+    """A stop can leave a foot above its ground (the body moved since it landed): standing,
+    the planner lowers it until it touches, so the robot ends on all six feet."""
+    from myrmex_control.gait import GaitMode
+
+    planner = reactive()
+    plant = Plant(planner, efforts=True)
+    plant.run(0.0, 3.0, (0.06, 0.0, 0.0))
+    plant.run(3.0, 3.0, None)
+    assert planner.mode is GaitMode.STANDING and plant.grounded().all()
+    plant.feet[[1, 3, 5], 2] += 0.012  # a hanging tripod
+    plant.run(6.0, 2.0, None)
+    assert plant.grounded(1e-4).all()
+    assert planner.mode is GaitMode.STANDING
+    assert planner.reseats >= 3
+    np.testing.assert_allclose(plant.feet[:, 2], GROUND_Z, atol=1e-4)
+
+
+def test_legs_lift_only_while_the_loaded_feet_that_stay_hold_the_centre_of_mass():
+    """With a double support (duty factor 0.6), leg 1 is lifted 10 mm off its ground just
+    after its tripod landed (a foot slid off a block edge): legs 2, 4 and 6 do not lift
+    until it has been lowered and touches again."""
+    planner = reactive(duty_factors={'tripod': 0.6, 'ripple': 2 / 3, 'wave': 5 / 6})
+    plant = Plant(planner, efforts=True)
+    plant.run(0.0, 0.3, (0.06, 0.0, 0.0))
+    masks = []
+    t = 0.3
+    while not plant.log[-1]['mask'][0] or len(masks) == 0:
+        plant.run(t, 0.01, (0.06, 0.0, 0.0))
+        t += 0.01
+        masks.append(plant.log[-1]['mask'])
+    while plant.log[-1]['mask'][0]:  # leg 1's first swing
+        plant.run(t, 0.01, (0.06, 0.0, 0.0))
+        t += 0.01
+    plant.feet[0, 2] += 0.01
+    start = len(plant.log)
+    plant.run(t, 1.0, (0.06, 0.0, 0.0))
+    log = plant.log[start:]
+    ground = np.array([r['grounded'][0] for r in log])
+    lift = np.array([r['mask'][[1, 3, 5]].any() for r in log])
+    assert lift.any() and ground[lift].all()  # 2, 4, 6 lift only once leg 1 stands
+    assert not ground[0] and planner.reseats >= 1

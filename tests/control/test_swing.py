@@ -147,3 +147,85 @@ def test_a_search_the_foot_cannot_follow_ends_as_no_ground():
     assert s.phase is SwingPhase.NO_GROUND
     assert n * DT == pytest.approx(CFG.search_depth / CFG.search_speed + SEARCH_SLACK,
                                    abs=2 * DT)
+
+
+def test_the_reactive_curve_lifts_before_it_moves_forward_and_comes_down_vertically():
+    """With a lift fraction the foot is half its height up before it has moved 1 % of the
+    step, and the last half of its descent is straight down onto the AEP."""
+    from myrmex_control.trajectory import SwingCurve
+
+    h, lift = 0.03, 0.25
+    curve = SwingCurve(PEP, AEP, h, lift)
+    tau = np.linspace(0.0, 1.0, 2001)
+    p, dp, ddp = curve.evaluate(tau)
+    step = AEP[0] - PEP[0]
+    progress = (p[:, 0] - PEP[0]) / step
+    up = p[:, 2] - (PEP[2] + progress * (AEP[2] - PEP[2]))
+    assert up[np.argmax(progress > 0.01)] >= 0.5 * h
+    np.testing.assert_allclose(p[tau >= 1.0 - lift / 2, 0], AEP[0], atol=1e-12)
+    assert up[tau >= 1.0 - lift / 2].max() <= 0.5 * h + 1e-12
+    np.testing.assert_allclose(p[[0, -1]], [PEP, AEP], atol=1e-12)
+    np.testing.assert_allclose(dp[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(ddp[[0, -1]], 0.0, atol=1e-9)
+    # the derivatives are those of the position (finite differences)
+    d = tau[1] - tau[0]
+    np.testing.assert_allclose(np.gradient(p, d, axis=0)[1:-1], dp[1:-1], atol=2e-4)
+    np.testing.assert_allclose(np.gradient(dp, d, axis=0)[2:-2], ddp[2:-2], atol=0.05 * h / d)
+
+
+def test_a_reactive_swing_on_the_vertical_curve_lands_early_on_a_block_from_above():
+    block = AEP[2] + 0.015  # terrain A's 15 mm under the second half of the step
+    s = start(PEP, AEP, 0.03, T_SW, lift=0.25)
+    foot, contact = PEP.copy(), True
+    while s.in_air:
+        s = advance(s, DT, contact, foot, CFG)
+        target = s.foot.copy()
+        ground = block if target[0] > 0.19 else PEP[2]
+        # the block's face stops a foot moving forward below its top
+        if foot[0] <= 0.19 < target[0] and target[2] < block:
+            target[0] = foot[0]
+        target[2] = max(target[2], ground)
+        contact = target[2] <= ground + 1e-9
+        foot = target
+    assert s.phase is SwingPhase.LANDED and s.retries == 0  # never against the face
+    assert s.foot[2] == pytest.approx(block, abs=1e-9)
+    assert s.foot[0] == pytest.approx(AEP[0], abs=1e-3)
+
+
+def test_a_search_goes_on_down_when_the_foot_rests_above_its_target():
+    """The posture corrections shift the foot from the planner's target: a foot measured
+    4 mm above the target it cannot reach does not hold the search; the target creeps down
+    at least SEARCH_CREEP of the search speed until the foot meets the ground."""
+    from myrmex_control.swing import SEARCH_CREEP
+
+    s = start(PEP, AEP, 0.03, T_SW)
+    while s.phase is SwingPhase.TRANSFER:
+        s = advance(s, DT, False, s.foot, CFG)
+    ground = AEP[2] - 0.01
+    n = 0
+    while s.in_air and n < 200:
+        foot = s.foot + np.array([0.0, 0.0, 0.004])  # 4 mm offset from the target
+        foot[2] = max(foot[2], ground)
+        s = advance(s, DT, bool(foot[2] <= ground + 1e-9), foot, CFG)
+        n += 1
+    assert s.phase is SwingPhase.LANDED
+    assert s.foot[2] == pytest.approx(ground, abs=1e-9)
+    assert n * DT <= (0.014 / (SEARCH_CREEP * CFG.search_speed)) + 3 * DT
+
+
+def test_a_hanging_stance_foot_searches_down_from_where_it_is():
+    from myrmex_control.swing import search_from
+
+    hanging = np.array([0.2, -0.19, -0.08])
+    ground = -0.1
+    s = search_from(hanging)
+    assert s.phase is SwingPhase.SEARCH and s.in_air
+    foot = hanging.copy()
+    for _ in range(100):
+        s = advance(s, DT, bool(foot[2] <= ground + 1e-9), foot, CFG)
+        if not s.in_air:
+            break
+        foot = np.array([*hanging[:2], max(float(s.foot[2]), ground)])
+    assert s.phase is SwingPhase.LANDED
+    assert s.foot[2] == pytest.approx(ground)
+    np.testing.assert_allclose(s.foot[:2], hanging[:2])

@@ -92,7 +92,7 @@ class ContactConfig:
     liftoff_ticks: int = 2
     servo_stiffness: float = 100.0
     tracking_deadband: float = 0.0
-    no_load_speed: float = math.radians(60.0) / 0.14
+    no_load_speed: float = 7.48  # rad/s: 60° in 0.14 s (HSR-5990TG at 7.4 V), as the parameter
     slip_distance: float = 0.002
 
     def __post_init__(self) -> None:

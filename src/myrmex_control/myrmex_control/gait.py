@@ -157,6 +157,7 @@ from .gait_types import (
     SwingTargets,
     VelocityCommand,
 )
+from .posture_load import centre_of_mass
 from .trajectory import SwingCurve
 
 if TYPE_CHECKING:
@@ -167,6 +168,7 @@ __all__ = [
     'GAITS',
     'MIN_DUTY_FACTOR',
     'PATTERNS',
+    'HANG_TICKS',
     'STALL_DESCENT',
     'SWING_MODES',
     'TOUCHDOWN_REFERENCES',
@@ -189,6 +191,9 @@ BoolArray = NDArray[np.bool_]
 #: A landing foot that came down less than this in a tick of a lift-off's wait has stopped
 #: (stuck above the ground, or resting on it lightly): the wait ends, m.
 STALL_DESCENT = 0.0001
+#: A stance foot in the air by the contact estimator for this many planner ticks in a row
+#: hangs (reactive mode): a landing foot bouncing is in the air for one or two.
+HANG_TICKS = 5
 
 _Swing = JointSwing
 _planar_flow = planar_flow
@@ -231,6 +236,10 @@ class GaitPlanner:
         self._footholds: deque[float] = deque(maxlen=self.config.foothold_memory)
         #: Reactive swings that searched down to the depth without finding ground.
         self.no_ground_events = 0
+        #: Stance feet found carrying nothing and lowered until they touched (reactive).
+        self.reseats = 0
+        self._reseat_wanted = np.zeros(6, dtype=bool)
+        self._air_ticks = np.zeros(6, dtype=int)  # ticks in the air while in stance
         self._twist = np.zeros(3)  # vx, vy, wz actually published
         self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
                                  bool] | None = None
@@ -354,6 +363,7 @@ class GaitPlanner:
             self._command_stamp = command.stamp
             self.estimator.command(command, q_meas)
         estimate = self.estimator.update(t, q_meas, tau_meas)
+        self._count_hanging(estimate)
         self._q_last = q_meas
 
         # 1. the command
@@ -381,6 +391,8 @@ class GaitPlanner:
                 self._window_used[:] = False
                 self._recentred[:] = 0
                 self._pattern_start = t
+            elif self._reacts(estimate) and self._hanging(estimate).any():
+                self.mode = GaitMode.STOPPING  # stand on all six: lower the hanging feet
         elif pending:
             self.mode = GaitMode.SWITCHING
         elif moving:
@@ -433,13 +445,19 @@ class GaitPlanner:
             window, taus = leg_windows(cfg.gait, cfg.duty_factor, phase)
             p_meas = self._measured_feet(q_meas)
             react = self._reacting = self._reacts(estimate)
+            if react:
+                wanted = self._reseat_wanted.copy()
+                if self.mode is GaitMode.STOPPING and self._settled().all():
+                    wanted[:] = True  # stopped: stand on all six
+                self._reseat(wanted & self._hanging(estimate), p_meas, messages)
+            self._reseat_wanted[:] = False
             # Reactive swings run on their own clock, whatever the phase does.
             advanced = np.array([isinstance(sw, reactive.SwingState) for sw in self._swings])
             for leg in np.flatnonzero(advanced).tolist():
                 if self._react_leg(leg, dt, estimate, p_meas, position, velocity, messages):
                     landed.append(leg)
             if react:
-                holding = self._hold_reactive(window, dt, messages)
+                holding = self._hold_reactive(window, dt, messages, estimate, p_meas, q_meas)
                 down = np.zeros(6, dtype=bool)
             else:
                 holding, down = self._hold_liftoff(window, p_meas, estimate, dt, messages)
@@ -470,6 +488,9 @@ class GaitPlanner:
                 if not window[i]:
                     self._window_used[i] = False
                     continue
+                if (self._swings[i] is None and not self._window_used[i] and react
+                        and self._support_margin([*lifted, i], estimate, p_meas, q_meas) < 0.0):
+                    continue  # its lift would leave the centre of mass unsupported: not yet
                 if self._swings[i] is None and not self._window_used[i]:
                     self._window_used[i] = True
                     if self._may_lift(i):
@@ -482,8 +503,9 @@ class GaitPlanner:
                         if note:
                             messages.append(note)
                         if swing is not None and react:
-                            self._swings[i] = reactive.start(swing.curve.pep, swing.curve.aep,
-                                                             swing.curve.height, t_sw)
+                            self._swings[i] = reactive.start(
+                                swing.curve.pep, swing.curve.aep, swing.curve.height, t_sw,
+                                cfg.swing.lift)
                             position[i], velocity[i] = swing.spline.evaluate(0.0)[:2]
                             lifted.append(i)
                             continue
@@ -599,23 +621,81 @@ class GaitPlanner:
         allowed = ('effort', 'tracking') if cfg.swing_on_tracking else ('effort',)
         return all(source in allowed for source in estimate.source)
 
-    def _hold_reactive(self, window: BoolArray, dt: float, messages: list[str]) -> bool:
+    def _reseat(self, legs: BoolArray, p_meas: FloatArray | None,
+                messages: list[str]) -> None:
+        """Reactive mode: stance feet ``legs`` that the estimator has in the air (put down on
+        ground that has gone from under them, or left above a lower block when the load
+        moved to the others) search straight down until they touch
+        (:func:`reactive.search_from`); meanwhile they count as in the air, so their
+        neighbours do not lift. Done where their support is wanted: before a lift-off the
+        loaded feet cannot hold, and on stopping."""
+        if p_meas is None:
+            return
+        for i in range(6):
+            if legs[i] and self._swings[i] is None and np.all(np.isfinite(p_meas[i])):
+                self._swings[i] = reactive.search_from(p_meas[i])
+                self.reseats += 1
+                messages.append(f'leg{i + 1}: stance foot carries nothing; searching down')
+
+    def _count_hanging(self, estimate: ContactEstimate) -> None:
+        """Count the ticks each stance foot has been in the air by the estimator (from a
+        source swings may end on)."""
+        allowed = ('effort', 'tracking') if self._active.swing_on_tracking else ('effort',)
+        air = np.array([self._swings[i] is None and estimate.source[i] in allowed
+                        and estimate.state[i] == int(FootContact.AIR) for i in range(6)])
+        self._air_ticks = np.where(air, self._air_ticks + 1, 0)
+
+    def _hanging(self, estimate: ContactEstimate) -> BoolArray:
+        """``(6,)`` legs in stance whose foot has been in the air for :data:`HANG_TICKS`
+        ticks: not a landing foot bouncing, one left above its ground."""
+        return np.asarray((self._air_ticks >= HANG_TICKS)
+                          & np.array([sw is None for sw in self._swings]))
+
+    def _support_margin(self, lifting: list[int], estimate: ContactEstimate,
+                        p_meas: FloatArray | None, q_meas: FloatArray | None) -> float:
+        """Stability margin (m) of the feet that stay on the ground and carry load if
+        ``lifting`` lift now, for the centre of mass of the measured legs (base_link, the
+        body held level: gravity along -z); +inf where it cannot be told."""
+        if p_meas is None or q_meas is None or not np.all(np.isfinite(q_meas)):
+            return math.inf
+        stay = ~self.in_swing & np.asarray(estimate.on_ground, dtype=bool)
+        stay[lifting] = False
+        com = centre_of_mass(self.model, q_meas)
+        from myrmex_kinematics import stability_margin
+
+        return float(stability_margin(p_meas, stay, com).s_m)
+
+    def _hold_reactive(self, window: BoolArray, dt: float, messages: list[str],
+                       estimate: ContactEstimate | None = None,
+                       p_meas: FloatArray | None = None,
+                       q_meas: FloatArray | None = None) -> bool:
         """Reactive mode: whether the phase must stay where it is because legs would lift
         while a leg whose window has closed is still in the air (searching for the ground,
-        or having found none); at most ``reactive_wait``."""
+        or having found none), or while the loaded feet that would stay down do not hold
+        the centre of mass ``liftoff_margin`` inside their polygon; at most
+        ``reactive_wait``."""
         cfg = self._active
         in_air = self.in_swing
         late = np.flatnonzero(in_air & ~window)
         lifting = [i for i in range(6) if window[i] and not in_air[i]
                    and not self._window_used[i] and self._may_lift(i, wait=True)]
-        if dt <= 0.0 or not lifting or not late.size or (in_air & window).any():
+        if dt <= 0.0 or not lifting or (in_air & window).any():
             return False
+        margin = (math.inf if estimate is None
+                  else self._support_margin(lifting, estimate, p_meas, q_meas))
+        if not late.size and margin >= cfg.liftoff_margin:
+            return False
+        if estimate is not None and margin < cfg.liftoff_margin:
+            # the feet that would stay but carry nothing are lowered from the next tick
+            self._reseat_wanted[:] = True
+            self._reseat_wanted[lifting] = False
         if self._held + dt > cfg.reactive_wait + 1e-9:
             self.liftoff_timeouts += 1
+            why = (f'{", ".join(f"leg{j + 1}" for j in late)} to land' if late.size else
+                   f'the support (margin {1000 * margin:.0f} mm)')
             messages.append(f'lift-off of {", ".join(f"leg{i + 1}" for i in lifting)} waited '
-                            f'{self._held:.3f} s for '
-                            f'{", ".join(f"leg{j + 1}" for j in late)} to land; lifting '
-                            'those whose neighbours stand')
+                            f'{self._held:.3f} s for {why}; lifting those whose neighbours '
+                            'stand')
             return False
         if self._held == 0.0:
             self.liftoff_waits += 1

@@ -82,6 +82,9 @@ TABLE = ParamTable([
               (0.002, 0.03)),
     ParamSpec('retry_lift', 0.025, 'reactive: a foot blocked on its way forward lifts this far '
               'above where it was blocked and retries (m)', (0.0, 0.08)),
+    ParamSpec('swing_lift', 0.25, 'reactive: fraction of the swing in which the foot lifts '
+              'vertically before it moves forward, and comes down vertically onto its '
+              "touchdown point; 0: the paper's curve", (0.0, 0.5)),
     ParamSpec('max_retries', 2, 'reactive: retries of a blocked swing before the foot stays '
               'where it was blocked', (0, 10)),
     ParamSpec('max_step_height', 0.06, 'reactive: the step height grows by the largest height '
@@ -91,6 +94,9 @@ TABLE = ParamTable([
     ParamSpec('reactive_wait', 0.8, 'reactive: longest a lift-off waits for a leg still '
               'searching for the ground (s); then the legs whose neighbours stand lift',
               (0.0, 5.0)),
+    ParamSpec('liftoff_margin', 0.01, 'reactive: legs lift only while the loaded feet that '
+              'stay down hold the centre of mass this far inside their polygon, or after '
+              'reactive_wait (m)', (0.0, 0.1)),
     ParamSpec('swing_on_tracking', False, 'reactive: let a contact estimate from the tracking '
               'error end swings; off: swings are reactive only while every foot has efforts, '
               "and the paper's swing otherwise"),
@@ -156,7 +162,8 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
             search_speed=float(values['search_speed']),
             search_lead=float(values['search_lead']),
             retry_lift=float(values['retry_lift']),
-            max_retries=int(values['max_retries'])),
+            max_retries=int(values['max_retries']),
+            lift=float(values['swing_lift'])),
         contact=ContactConfig(
             source=str(values['contact_source']),
             touchdown_force=float(values['contact_touchdown_force']),
@@ -170,5 +177,6 @@ def config_from_params(values: Mapping[str, Any]) -> GaitConfig:
         max_step_height=float(values['max_step_height']),
         foothold_memory=int(values['foothold_memory']),
         reactive_wait=float(values['reactive_wait']),
+        liftoff_margin=float(values['liftoff_margin']),
         swing_on_tracking=bool(values['swing_on_tracking']),
     )

@@ -95,6 +95,9 @@ class GaitConfig:
         foothold_memory: footholds remembered for the step height.
         reactive_wait: in ``reactive`` mode, the longest a lift-off waits for a landing leg
             that is still searching, s.
+        liftoff_margin: in ``reactive`` mode, legs lift only while the loaded feet that stay
+            down hold the centre of mass this far inside their polygon (or after
+            ``reactive_wait``), m.
         swing_on_tracking: in ``reactive`` mode, let an estimate from the tracking error end
             swings; off, the swings are reactive only while every foot's estimate comes
             from the efforts (the paper's swing otherwise).
@@ -122,12 +125,13 @@ class GaitConfig:
     deadband_speed: float = 1e-3
     deadband_yaw: float = 1e-3
     max_step_dt: float = 0.1
-    swing_mode: str = 'reactive'
+    swing_mode: str = 'paper'
     swing: SwingSettings = field(default_factory=SwingSettings)
     contact: ContactConfig = field(default_factory=ContactConfig)
     max_step_height: float = 0.06
     foothold_memory: int = 6
     reactive_wait: float = 0.8
+    liftoff_margin: float = 0.01
     swing_on_tracking: bool = False
 
     def __post_init__(self) -> None:
@@ -147,7 +151,8 @@ class GaitConfig:
                 errors.append(f'{name}: must be positive and finite, got {value!r}')
         for name in ('step_height', 'max_speed', 'max_yaw_rate', 'deadband_speed',
                      'deadband_yaw', 'touchdown_depth', 'lead_time', 'max_step_height',
-                     'reactive_wait', 'liftoff_wait', 'touchdown_tolerance', 'touchdown_window'):
+                     'reactive_wait', 'liftoff_wait', 'liftoff_margin', 'touchdown_tolerance',
+                     'touchdown_window'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 errors.append(f'{name}: must be non-negative and finite, got {value!r}')

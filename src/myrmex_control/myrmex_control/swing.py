@@ -14,8 +14,9 @@ estimator (:mod:`myrmex_control.contact`)::
     SEARCH   --the foot search_depth below the AEP without contact--------> NO_GROUND
     SEARCH   --search_depth / search_speed + SEARCH_SLACK without contact--> NO_GROUND
 
-TRANSFER follows the paper's curve (:class:`myrmex_control.trajectory.SwingCurve`) from PEP
-to AEP over the swing time; contact counts only once the foot has been seen in the air in
+TRANSFER follows a curve (:class:`myrmex_control.trajectory.SwingCurve`, by default one
+that lifts vertically before it moves forward and comes down vertically onto the AEP) from
+PEP to AEP over the swing time; contact counts only once the foot has been seen in the air in
 this swing (the foot leaving the ground still carries load). LANDED: the leg is in stance
 where it stands (the planner drops it from ``gait/swing_targets``). NO_GROUND: the foot
 holds at the bottom of its search and is reported; it is still in the air.
@@ -33,12 +34,14 @@ from numpy.typing import NDArray
 from .trajectory import SwingCurve
 
 __all__ = [
+    'SEARCH_CREEP',
     'SEARCH_SLACK',
     'SwingPhase',
     'SwingSettings',
     'SwingState',
     'advance',
     'adapted_step_height',
+    'search_from',
     'start',
 ]
 
@@ -47,6 +50,9 @@ FloatArray = NDArray[np.float64]
 #: A search that has not reached its depth this long after its depth at its speed gives up
 #: (the leg cannot get the foot there): s.
 SEARCH_SLACK = 0.3
+#: A search target goes down at least this fraction of ``search_speed``, whatever the
+#: measured foot does.
+SEARCH_CREEP = 0.25
 
 
 class SwingPhase(enum.Enum):
@@ -77,6 +83,9 @@ class SwingSettings:
         search_lead_start: the lead at the AEP, m.
         turn: swing progress (0..1) from which the curve descends: contact before it is a
             block, after it a touchdown.
+        lift: the curve's lift fraction (:func:`myrmex_control.trajectory.vertical_profiles`):
+            the foot rises vertically over this fraction of the swing before it moves
+            forward and comes down vertically over as much; 0: the paper's curve.
     """
 
     search_depth: float = 0.06
@@ -87,6 +96,7 @@ class SwingSettings:
     search_lead: float = 0.008
     search_lead_start: float = 0.002
     turn: float = 0.5
+    lift: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -128,12 +138,22 @@ class SwingState:
         return min(self.elapsed / self.duration, 1.0) if self.duration > 0.0 else 1.0
 
 
-def start(pep: FloatArray, aep: FloatArray, height: float, duration: float) -> SwingState:
-    """A swing leaving ``pep`` for ``aep`` (m) over ``duration`` s with lift ``height`` m."""
+def start(pep: FloatArray, aep: FloatArray, height: float, duration: float,
+          lift: float = 0.0) -> SwingState:
+    """A swing leaving ``pep`` for ``aep`` (m) over ``duration`` s with lift ``height`` m on
+    the curve of lift fraction ``lift`` (0: the paper's)."""
     curve = SwingCurve(np.asarray(pep, dtype=float).copy(), np.asarray(aep, dtype=float).copy(),
-                       height)
+                       height, lift)
     return SwingState(SwingPhase.TRANSFER, curve, duration, 0.0, curve.pep.copy(),
                       np.zeros(3), curve.aep.copy())
+
+
+def search_from(foot: FloatArray) -> SwingState:
+    """A search straight down from ``foot`` (m): a stance foot found carrying nothing (over
+    lower ground than it was put down on) is lowered until it touches, as a late swing is."""
+    p = np.asarray(foot, dtype=float).copy()
+    return SwingState(SwingPhase.SEARCH, SwingCurve(p.copy(), p.copy(), 0.0), 0.0, 0.0,
+                      p.copy(), np.zeros(3), p.copy(), airborne=True)
 
 
 def _on_curve(s: SwingState, elapsed: float) -> SwingState:
@@ -189,7 +209,7 @@ def advance(s: SwingState, dt: float, contact: bool | None, foot_measured: Float
         aep = s.aep.copy()
         height = max(s.curve.height, cfg.retry_lift)
         duration = max(s.duration - s.elapsed, 0.5 * s.duration)
-        curve = SwingCurve(top, aep, height)
+        curve = SwingCurve(top, aep, height, s.curve.lift)
         return replace(s, phase=SwingPhase.TRANSFER, curve=curve, duration=duration,
                        elapsed=0.0, foot=top, velocity=np.zeros(3), airborne=False)
     # SEARCH
@@ -200,7 +220,12 @@ def advance(s: SwingState, dt: float, contact: bool | None, foot_measured: Float
     if foot_measured is not None and np.all(np.isfinite(foot_measured)):
         depth = float(s.aep[2]) - float(foot[2])  # how far the foot itself has gone
         lead = min(cfg.search_lead, cfg.search_lead_start + max(depth, 0.0))
-        z = min(float(s.foot[2]), max(z, float(foot[2]) - lead))
+        # Never further than the lead below the measured foot, but always on down at least
+        # SEARCH_CREEP of the speed: the measured foot and the target differ by the posture
+        # corrections made since lift-off, so a foot resting lightly above its target would
+        # otherwise hold the search where it is until it times out.
+        creep = float(s.foot[2]) - SEARCH_CREEP * cfg.search_speed * dt
+        z = min(creep, max(z, float(foot[2]) - lead))
     bottom = float(s.aep[2]) - cfg.search_depth
     # A search that has taken SEARCH_SLACK longer than its depth at its speed ends: the foot
     # cannot get down there (out of reach, or held by something the estimate misses).

@@ -36,6 +36,7 @@ __all__ = [
     'SwingCurve',
     'lift_profile',
     'progress_profile',
+    'vertical_profiles',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -64,6 +65,42 @@ def lift_profile(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     return b, db, ddb
 
 
+def _smoothstep(u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Quintic smoothstep ``10u^3 - 15u^4 + 6u^5`` on ``[0, 1]`` (clipped) and its derivatives."""
+    v = np.clip(u, 0.0, 1.0)
+    inside = (u > 0.0) & (u < 1.0)
+    f = v**3 * (10.0 - 15.0 * v + 6.0 * v * v)
+    df = np.where(inside, 30.0 * v * v * (1.0 - v) ** 2, 0.0)
+    ddf = np.where(inside, 60.0 * v * (1.0 - v) * (1.0 - 2.0 * v), 0.0)
+    return f, df, ddf
+
+
+def vertical_profiles(tau: ArrayLike, lift: float) -> tuple[tuple[FloatArray, FloatArray,
+                                                                  FloatArray], ...]:
+    """Progress ``s`` and lift ``b`` profiles (each with its d/dtau and d2/dtau2) of a swing
+    that lifts before it moves forward and comes down vertically onto its touchdown point.
+
+    ``b`` rises 0 -> 1 over ``[0, lift]`` and falls 1 -> 0 over ``[1 - lift, 1]`` (quintic
+    smoothsteps, flat at the top); ``s`` goes 0 -> 1 over ``[lift / 2, 1 - lift / 2]``, so
+    the foot is half its height up before it moves forward and the last half of its descent
+    is vertical. Both are C2 with zero velocity and acceleration at the ends, as the paper's.
+
+    Args:
+        tau: normalised swing time, any shape; clipped to ``[0, 1]``.
+        lift: fraction of the swing spent lifting (and as much coming down), in ``(0, 0.5]``.
+    """
+    t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    up, dup, ddup = _smoothstep(t / lift)
+    down, ddown, dddown = _smoothstep((1.0 - t) / lift)
+    b = np.minimum(up, down)
+    rising = t < 0.5
+    db = np.where(rising, dup / lift, -ddown / lift)
+    ddb = np.where(rising, ddup, dddown) / (lift * lift)
+    span = 1.0 - lift
+    s, ds, dds = _smoothstep((t - 0.5 * lift) / span)
+    return (s, ds / span, dds / (span * span)), (b, db, ddb)
+
+
 @dataclass(frozen=True)
 class SwingCurve:
     """Foot path of one swing in ``base_link``.
@@ -72,17 +109,24 @@ class SwingCurve:
         pep: ``(3,)`` m, lift-off point (posterior extreme position).
         aep: ``(3,)`` m, touchdown point (anterior extreme position).
         height: m, lift above the PEP-AEP chord at mid-swing.
+        lift: 0 for the paper's profiles (:func:`progress_profile`, :func:`lift_profile`);
+            otherwise the fraction of the swing spent lifting vertically (and coming down)
+            of :func:`vertical_profiles`.
     """
 
     pep: FloatArray
     aep: FloatArray
     height: float
+    lift: float = 0.0
 
     def evaluate(self, tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Position, d/dtau and d2/dtau2 of the foot, each ``(*tau.shape, 3)`` (m, m, m)."""
         t = np.asarray(tau, dtype=float)
-        s, ds, dds = progress_profile(t)
-        b, db, ddb = lift_profile(t)
+        if self.lift > 0.0:
+            (s, ds, dds), (b, db, ddb) = vertical_profiles(t, self.lift)
+        else:
+            s, ds, dds = progress_profile(t)
+            b, db, ddb = lift_profile(t)
         chord = np.asarray(self.aep, dtype=float) - np.asarray(self.pep, dtype=float)
         up = np.array([0.0, 0.0, 1.0])
         p = self.pep + s[..., None] * chord + (self.height * b)[..., None] * up
