@@ -28,7 +28,8 @@ from sensor_msgs.msg import Imu, JointState
 from myrmex_bag.errors import BagError
 from myrmex_bringup.graph import NodeLaunch
 from myrmex_bringup.launcher import find_executable
-from myrmex_control.posture import JOINT_NAMES, roll_pitch_to_quat
+from myrmex_control.posture_attitude import roll_pitch_to_quat
+from myrmex_control.posture_types import JOINT_NAMES
 from myrmex_control.rerun import rerun_bag
 from myrmex_kinematics import load_model
 

@@ -16,22 +16,20 @@ import numpy as np
 import pytest
 
 from myrmex_control import _kin
-from myrmex_control.posture import (
+from myrmex_control.posture import PostureCore
+from myrmex_control.posture_attitude import loop_stable, quat_to_roll_pitch, roll_pitch_to_quat
+from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_control.posture_types import (
     JOINT_NAMES,
     BodyPoseRef,
     BodyTwist,
     ImuAttitude,
     JointSample,
     PostureConfig,
-    PostureCore,
     PostureInputs,
     PostureState,
     SwingTargets,
-    loop_stable,
-    quat_to_roll_pitch,
-    roll_pitch_to_quat,
 )
-from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_kinematics.model import load_model
 from myrmex_ros_util.params import ParameterConfigError
 

@@ -16,18 +16,18 @@ import numpy as np
 import pytest
 
 from myrmex_control import _kin
-from myrmex_control.posture import (
+from myrmex_control.posture import PostureCore
+from myrmex_control.posture_ground import clearance_height, ground_plane
+from myrmex_control.posture_load import admittance_rates, centre_of_mass, load_shares
+from myrmex_control.posture_types import (
     BodyTwist,
     ImuAttitude,
     JointSample,
     PostureConfig,
-    PostureCore,
     PostureInputs,
     PostureState,
     SwingTargets,
 )
-from myrmex_control.posture_ground import clearance_height, ground_plane
-from myrmex_control.posture_load import admittance_rates, centre_of_mass, load_shares
 import myrmex_kinematics as mk
 from myrmex_kinematics.model import load_model
 

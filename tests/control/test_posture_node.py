@@ -16,7 +16,7 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from myrmex_control.nodes.posture_node import PostureControllerNode  # noqa: E402
-from myrmex_control.posture import JOINT_NAMES  # noqa: E402
+from myrmex_control.posture_types import JOINT_NAMES  # noqa: E402
 from myrmex_kinematics import load_model  # noqa: E402
 from myrmex_ros_util.params import ParameterConfigError  # noqa: E402
 

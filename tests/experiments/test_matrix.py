@@ -40,7 +40,7 @@ from myrmex_bringup.experiments.report import (
     write_report,
 )
 from myrmex_bringup.experiments.spec import EXPERIMENTS, WALK_SPEED
-from myrmex_control.posture import roll_pitch_to_quat
+from myrmex_control.posture_attitude import roll_pitch_to_quat
 import myrmex_kinematics as mk
 
 # ------------------------------------------------------------------------------ plan

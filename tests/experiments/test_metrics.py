@@ -26,7 +26,7 @@ from myrmex_bringup.experiments.spec import (
     steps_duration,
     steps_schedule,
 )
-from myrmex_control.posture import roll_pitch_to_quat
+from myrmex_control.posture_attitude import roll_pitch_to_quat
 
 
 def test_p95_and_settle_time() -> None:

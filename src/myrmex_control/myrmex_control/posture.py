@@ -69,9 +69,6 @@ from myrmex_control import _kin
 from myrmex_control.posture_attitude import (
     euler_rates_to_body,
     ground_motion,
-    loop_stable,
-    quat_to_roll_pitch,
-    roll_pitch_to_quat,
     rot_level,
 )
 from myrmex_control.posture_ground import clearance_height, ground_plane
@@ -82,47 +79,18 @@ from myrmex_control.posture_load import (
     normal_forces,
 )
 from myrmex_control.posture_types import (
-    CONTROL_MODES,
-    INPUT_KEYS,
     JOINT_INDEX,
-    JOINT_NAMES,
-    WBK_FORMS,
-    BodyPoseRef,
-    BodyTwist,
     BoolArray,
     FloatArray,
-    ImuAttitude,
-    JointSample,
     PostureCommand,
     PostureConfig,
     PostureInputs,
     PostureState,
     PostureStatus,
-    SwingTargets,
 )
 from myrmex_kinematics import stability_margin
 
-__all__ = [
-    'CONTROL_MODES',
-    'INPUT_KEYS',
-    'JOINT_NAMES',
-    'WBK_FORMS',
-    'BodyPoseRef',
-    'BodyTwist',
-    'ImuAttitude',
-    'JointSample',
-    'PostureCommand',
-    'PostureConfig',
-    'PostureCore',
-    'PostureInputs',
-    'PostureState',
-    'PostureStatus',
-    'SwingTargets',
-    'euler_rates_to_body',
-    'loop_stable',
-    'quat_to_roll_pitch',
-    'roll_pitch_to_quat',
-]
+__all__ = ['PostureCore']
 
 #: Least measured load (N) on the stance feet for load sharing: below it the robot is not
 #: standing on them (lifted, or the efforts are not forces).

@@ -14,14 +14,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .posture import (
+from .posture_attitude import quat_to_roll_pitch
+from .posture_types import (
     JOINT_NAMES,
     BodyPoseRef,
     BodyTwist,
     ImuAttitude,
     JointSample,
     SwingTargets,
-    quat_to_roll_pitch,
 )
 
 __all__ = [

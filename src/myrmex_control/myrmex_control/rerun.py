@@ -52,15 +52,10 @@ from myrmex_control.input_gate import (
     rate_limit,
     unit_quaternion,
 )
-from myrmex_control.posture import (
-    INPUT_KEYS,
-    BodyPoseRef,
-    PostureCore,
-    PostureInputs,
-    PostureState,
-)
+from myrmex_control.posture import PostureCore
 from myrmex_control.posture_io import input_from_msg, swing_mask
 from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_control.posture_types import INPUT_KEYS, BodyPoseRef, PostureInputs, PostureState
 from myrmex_kinematics import load_model
 
 __all__ = ['RerunReport', 'rerun_bag']

@@ -42,15 +42,15 @@ from myrmex_control import fusion_params, gait_params, posture_params
 from myrmex_control.errors import FusionInputError
 from myrmex_control.fusion import MahonyFilter
 from myrmex_control.gait import GaitConfig, GaitPlanner, ServoCommand, VelocityCommand
-from myrmex_control.posture import (
+from myrmex_control.posture import PostureCore
+from myrmex_control.posture_attitude import quat_to_roll_pitch
+from myrmex_control.posture_types import (
     BodyTwist,
     ImuAttitude,
     JointSample,
-    PostureCore,
     PostureInputs,
     PostureState,
     SwingTargets,
-    quat_to_roll_pitch,
 )
 
 __all__ = [

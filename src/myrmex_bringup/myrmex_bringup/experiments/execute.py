@@ -150,7 +150,7 @@ def _lifted_angles(lift: float = 0.06, tuck: float = 0.0) -> dict[str, float]:
     """
     import numpy as np
 
-    from myrmex_control.posture import JOINT_NAMES
+    from myrmex_control.posture_types import JOINT_NAMES
     import myrmex_kinematics as mk
 
     model = mk.load_model()

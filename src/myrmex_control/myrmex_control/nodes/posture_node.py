@@ -55,15 +55,15 @@ from myrmex_control.input_gate import (
     rate_limit,
     unit_quaternion,
 )
-from myrmex_control.posture import (
+from myrmex_control.posture import PostureCore
+from myrmex_control.posture_params import TABLE, config_from_params
+from myrmex_control.posture_types import (
     INPUT_KEYS,
     JOINT_NAMES,
     BodyPoseRef,
-    PostureCore,
     PostureInputs,
     PostureState,
 )
-from myrmex_control.posture_params import TABLE, config_from_params
 from myrmex_ros_util.diagnostics import DiagnosticsReporter, Status
 from myrmex_ros_util.health import ERROR, OK, WARN, WindowedRate, worst
 from myrmex_ros_util.params import ParameterConfigError

@@ -24,7 +24,7 @@ from std_msgs.msg import Float64
 
 from myrmex_bringup.experiments.record import Recording
 from myrmex_bringup.experiments.spec import Setpoint
-from myrmex_control.posture import roll_pitch_to_quat
+from myrmex_control.posture_attitude import roll_pitch_to_quat
 from myrmex_control.posture_io import put_joint_positions, stamp_s
 
 _FOOT_INDEX = {f'leg{i}_foot': i - 1 for i in range(1, 7)}
