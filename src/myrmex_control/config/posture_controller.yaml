@@ -26,10 +26,11 @@ posture_controller:
     swing_correction: true   # carry attitude/height corrections into the swing targets
     control_mode: paper      # paper | adaptive (load sharing, height over the stance plane)
     load_gain: 0.005         # m/s per N, adaptive: stance-foot admittance along gravity
-    load_deadband: 1.5       # N
+    load_deadband: 3.0       # N
     max_load_rate: 0.03      # m/s
     max_load_offset: 0.03    # m, per foot since its touchdown
     foot_clearance: 0.0      # m, base_link over the highest stance foot
     hip_clearance: 0.0       # m, coxa bottoms over the plane of the stance feet
     max_height: 0.14         # m, the clearances raise the height reference up to this
     max_raise_rate: 0.02     # m/s, how fast the clearances raise the height reference
+    gyro_damping: 0.0        # adaptive: fraction of the gyro roll/pitch rate taken off the correction

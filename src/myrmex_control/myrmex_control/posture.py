@@ -67,6 +67,7 @@ import numpy as np
 
 from myrmex_control import _kin
 from myrmex_control.posture_attitude import (
+    body_to_euler_rates,
     euler_rates_to_body,
     ground_motion,
     rot_level,
@@ -255,9 +256,15 @@ class PostureCore:
         kg = 1.0 / cfg.gain_reference_period
         if cfg.attitude_control:
             k_pitch, k_roll = cfg.attitude_gains()
-            droll = float(np.clip(k_roll * kg * e_roll, -cfg.max_body_rate, cfg.max_body_rate))
-            dpitch = float(np.clip(k_pitch * kg * e_pitch, -cfg.max_body_rate,
-                                   cfg.max_body_rate))
+            droll, dpitch = k_roll * kg * e_roll, k_pitch * kg * e_pitch
+            rate = inputs.imu.rate if inputs.imu is not None else None
+            if adaptive and cfg.gyro_damping > 0.0 and rate is not None:
+                # D term: the tilt rates the gyro measures now, before the angles have moved.
+                roll_rate, pitch_rate = body_to_euler_rates(roll, pitch, rate)
+                droll -= cfg.gyro_damping * roll_rate
+                dpitch -= cfg.gyro_damping * pitch_rate
+            droll = float(np.clip(droll, -cfg.max_body_rate, cfg.max_body_rate))
+            dpitch = float(np.clip(dpitch, -cfg.max_body_rate, cfg.max_body_rate))
         else:
             droll = dpitch = 0.0
         if gait_ok and inputs.body_twist is not None:

@@ -24,6 +24,7 @@ from myrmex_control import _kin
 from myrmex_kinematics.quaternion import quat_from_euler, quat_to_euler
 
 __all__ = [
+    'body_to_euler_rates',
     'euler_rates_to_body',
     'ground_motion',
     'loop_stable',
@@ -70,6 +71,15 @@ def euler_rates_to_body(roll: float, pitch: float, droll: float, dpitch: float,
     cp, sp = math.cos(pitch), math.sin(pitch)
     return np.array([droll - dyaw * sp, dpitch * cr + dyaw * sr * cp,
                      -dpitch * sr + dyaw * cr * cp])
+
+
+def body_to_euler_rates(roll: float, pitch: float, w: FloatArray) -> tuple[float, float]:
+    """Roll and pitch rates (rad/s) of the ZYX Euler angles for the body angular velocity
+    ``w`` (3,) rad/s in base_link: the inverse of :func:`euler_rates_to_body` (any yaw rate)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    tp = math.tan(pitch)
+    wx, wy, wz = (float(v) for v in np.asarray(w, dtype=float).reshape(3))
+    return wx + (sr * wy + cr * wz) * tp, cr * wy - sr * wz
 
 
 def loop_stable(gain: float, period: float, gain_reference_period: float,

@@ -54,13 +54,18 @@ def stamp_ns(header: Any) -> int:
 
 
 def imu_attitude(msg: Any) -> ImuAttitude | None:
-    """Roll and pitch (rad) of a sensor_msgs/Imu orientation; ``None`` for a zero quaternion."""
+    """Roll and pitch (rad) of a sensor_msgs/Imu orientation and its angular velocity (rad/s;
+    None if not finite or absent); ``None`` for a zero quaternion."""
     q = msg.orientation
     try:
         roll, pitch = quat_to_roll_pitch(q.x, q.y, q.z, q.w)
     except ValueError:
         return None
-    return ImuAttitude(stamp_s(msg.header), roll, pitch)
+    w = getattr(msg, 'angular_velocity', None)
+    rate = None if w is None else np.array([w.x, w.y, w.z], dtype=float)
+    if rate is not None and not np.all(np.isfinite(rate)):
+        rate = None
+    return ImuAttitude(stamp_s(msg.header), roll, pitch, rate)
 
 
 def put_joint_positions(msg: Any, positions: NDArray[np.float64]) -> None:

@@ -91,7 +91,7 @@ TABLE = ParamTable([
               choices=CONTROL_MODES),
     ParamSpec('load_gain', 0.005, 'adaptive: admittance of a stance foot along gravity, m/s '
               'per N of (desired share - measured normal force)', (0.0, 0.05)),
-    ParamSpec('load_deadband', 1.5, 'adaptive: force error below which a stance foot is not '
+    ParamSpec('load_deadband', 3.0, 'adaptive: force error below which a stance foot is not '
               'moved (N)', (0.0, 20.0)),
     ParamSpec('max_load_rate', 0.03, "adaptive: limit of a stance foot's admittance speed "
               '(m/s)', (0.0, 0.5)),
@@ -106,6 +106,9 @@ TABLE = ParamTable([
               'this (m)', (0.03, 0.25)),
     ParamSpec('max_raise_rate', 0.02, "adaptive: the clearances' raise of the height "
               'reference changes at most this fast (m/s)', (0.0, 0.5)),
+    ParamSpec('gyro_damping', 0.0, 'adaptive: fraction of the measured roll and pitch rates '
+              '(imu/data angular_velocity) taken off the commanded correction rates, a D term; '
+              '0: off', (0.0, 2.0)),
 ], cross_checks=[_check_gain_stability])
 
 
@@ -140,4 +143,5 @@ def config_from_params(values: Mapping[str, Any]) -> PostureConfig:
         hip_clearance=float(values['hip_clearance']),
         max_height=float(values['max_height']),
         max_raise_rate=float(values['max_raise_rate']),
+        gyro_damping=float(values['gyro_damping']),
     )

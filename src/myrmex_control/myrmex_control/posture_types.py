@@ -49,11 +49,16 @@ CONTROL_MODES = ('paper', 'adaptive')
 
 @dataclass(frozen=True)
 class ImuAttitude:
-    """Body attitude from ``imu/data``: stamp (s), roll and pitch (rad) of base_link vs gravity."""
+    """Body attitude from ``imu/data``: stamp (s), roll and pitch (rad) of base_link vs gravity.
+
+    ``rate`` is the body's angular velocity (3,) rad/s in base_link (``angular_velocity``), or
+    None when the message has none.
+    """
 
     stamp: float
     roll: float
     pitch: float
+    rate: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -152,6 +157,8 @@ class PostureConfig:
         max_height: the clearances raise the height reference up to this (m).
         max_raise_rate: the clearances' raise of the height reference changes at most this
             fast (m/s).
+        gyro_damping: ``adaptive``: the fraction of the measured roll and pitch rates (from
+            the gyro) taken off the commanded correction rates.
     """
 
     period: float = 0.075
@@ -175,13 +182,14 @@ class PostureConfig:
     swing_correction: bool = True
     control_mode: str = 'paper'
     load_gain: float = 0.005
-    load_deadband: float = 1.5
+    load_deadband: float = 3.0
     max_load_rate: float = 0.03
     max_load_offset: float = 0.03
     foot_clearance: float = 0.0
     hip_clearance: float = 0.0
     max_height: float = 0.14
     max_raise_rate: float = 0.02
+    gyro_damping: float = 0.0
 
     def attitude_gains(self) -> tuple[float, float]:
         """``(k_pitch, k_roll)`` of the control mode."""

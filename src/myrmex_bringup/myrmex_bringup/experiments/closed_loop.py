@@ -190,7 +190,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 js = JointSample(t, sample.position.reshape(6, 3).copy(), effort)
                 gt = sim.ground_truth()
                 if mahony is None:
-                    attitude = _attitude(t, gt.orientation)
+                    attitude = _attitude(t, gt.orientation, gt.angular)
                 rec.add('gt', t, [*gt.position, *gt.orientation])
                 rec.add('js', t, sample.position)
                 rec.add('contacts', t, sim.contacts().force)
@@ -209,7 +209,7 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
                 except FusionInputError:
                     pass  # no attitude yet (the node skips the sample the same way)
                 else:
-                    attitude = _attitude(t, q_imu)
+                    attitude = _attitude(t, q_imu, mahony.corrected_rate(imu.gyro))
             if k % plan_every == 0:
                 sp = schedule(t)
                 vx, vy, wz = sp.cmd_vel if sp.cmd_vel is not None else (0.0, 0.0, 0.0)
@@ -232,9 +232,11 @@ def run_closed_loop(run: Run, duration: float, schedule: Callable[[float], Setpo
     return rec
 
 
-def _attitude(t: float, q: Any) -> ImuAttitude:
-    """The controller's attitude input at ``t`` (s) from a quaternion (x, y, z, w)."""
-    return ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q)))
+def _attitude(t: float, q: Any, rate: Any) -> ImuAttitude:
+    """The controller's attitude input at ``t`` (s) from a quaternion (x, y, z, w) and the
+    body's angular velocity (3,) rad/s in base_link."""
+    return ImuAttitude(t, *quat_to_roll_pitch(*(float(v) for v in q)),
+                       np.asarray(rate, dtype=float).copy())
 
 
 def link_contact_means(rec: Recording, t0: float, floor: float = 0.05) -> dict[str, float]:

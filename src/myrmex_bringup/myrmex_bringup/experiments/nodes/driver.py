@@ -142,6 +142,7 @@ class ExperimentDriver(Node):
             imu.header.stamp = msg.header.stamp
             imu.header.frame_id = 'imu_link'
             imu.orientation = o
+            imu.angular_velocity = msg.twist.twist.angular  # base_link axes, as imu_link's
             self._pub_truth_imu.publish(imu)
 
     def _on_imu(self, msg: Imu) -> None:
