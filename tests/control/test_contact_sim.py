@@ -107,8 +107,9 @@ def test_the_effort_estimator_sees_every_touchdown_within_two_ticks_and_no_false
         monkeypatch):
     """Flat walk, 6 s: 90 % of the touchdowns are reported within 2 planner ticks (40 ms)
     and every one within 3 (the reactive swing's vertical descent meets the ground at up to
-    0.19 m/s instead of the paper curve's near rest), 90 % of the lift-offs within 3, and none while the foot is in the air (the swing's accelerations and
-    the leg's own weight stay below the 1 N threshold). A foot counts as loaded from 2 N of
+    0.3 m/s instead of the paper curve's near rest), 90 % of the lift-offs within 3, and
+    none while the foot is in the air (the swing's accelerations and the leg's own weight
+    stay below the 1 N threshold). A foot counts as loaded from 2 N of
     true contact force: the estimate reads the leg's own weight, 0.8 N, below it."""
     log, rec = _walk(monkeypatch, 6.0, {'contact_source': 'effort'})
     truth = _truth_at(rec, log['t'])
@@ -151,14 +152,18 @@ def _first_swing_of_leg1(log):
 
 
 def test_a_swing_foot_stops_on_a_block_it_meets_early(monkeypatch):
-    """A 20 mm block under leg 1's first touchdown: the swing ends on it before its 0.75 s,
-    the foot 20 mm above its lift-off height (within the body's own motion, 4 mm)."""
+    """A 20 mm block under leg 1's first touchdown: the swing ends on it within its 0.75 s,
+    without searching (the vertical descent meets a 20 mm block at 85 % of the swing, the
+    servos and the estimator then take about 0.1 s), the foot 20 mm above its lift-off
+    height (within the body's own motion, 4 mm)."""
+    from myrmex_control.swing import SwingPhase
     from myrmex_sim.terrain import Box
 
     block = Box((0.35, -0.22, 0.01), (0.10, 0.12, 0.01))
     log, _ = _walk(monkeypatch, 1.5, boxes=(block,))
     start, end = _first_swing_of_leg1(log)
-    assert (end - start) * TICK < 0.75 - 2 * TICK
+    assert (end - start) * TICK <= 0.75
+    assert SwingPhase.SEARCH not in log['phase1'][start:end]
     lift = log['foot1'][end, 2] - log['foot1'][start, 2]
     assert lift == pytest.approx(0.02, abs=0.004)
 

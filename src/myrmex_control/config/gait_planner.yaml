@@ -25,7 +25,7 @@ gait_planner:
     search_lead: 0.008               # m, search target at most this below the measured foot
     retry_lift: 0.025                # m, a blocked foot lifts this far higher and retries
     max_retries: 2
-    swing_lift: 0.4                  # reactive: lift (and descent) fraction of a swing; 0: paper's curve
+    swing_lift: 0.25                 # reactive: lift (and descent) fraction of a swing; 0: paper's curve
     max_step_height: 0.06            # m, the step height grows with the terrain up to this
     foothold_memory: 6               # footholds remembered for the step height
     reactive_wait: 0.8               # s, longest a lift-off waits for a searching leg

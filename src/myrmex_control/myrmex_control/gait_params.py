@@ -82,7 +82,7 @@ TABLE = ParamTable([
               (0.002, 0.03)),
     ParamSpec('retry_lift', 0.025, 'reactive: a foot blocked on its way forward lifts this far '
               'above where it was blocked and retries (m)', (0.0, 0.08)),
-    ParamSpec('swing_lift', 0.4, 'reactive: fraction of the swing in which the foot lifts '
+    ParamSpec('swing_lift', 0.25, 'reactive: fraction of the swing in which the foot lifts '
               'vertically before it moves forward, and comes down vertically onto its '
               "touchdown point; 0: the paper's curve", (0.0, 0.5)),
     ParamSpec('max_retries', 2, 'reactive: retries of a blocked swing before the foot stays '

@@ -96,7 +96,7 @@ class SwingSettings:
     search_lead: float = 0.008
     search_lead_start: float = 0.002
     turn: float = 0.5
-    lift: float = 0.4
+    lift: float = 0.25
 
 
 @dataclass(frozen=True)
