@@ -240,6 +240,7 @@ class GaitPlanner:
         self.reseats = 0
         self._reseat_wanted = np.zeros(6, dtype=bool)
         self._air_ticks = np.zeros(6, dtype=int)  # ticks in the air while in stance
+        self._unsupported = 0.0  # s, lift-offs refused for want of support
         self._twist = np.zeros(3)  # vx, vy, wz actually published
         self._limit_cache: tuple[tuple[float, float, float, GaitConfig], FloatArray,
                                  bool] | None = None
@@ -466,6 +467,7 @@ class GaitPlanner:
             else:
                 self.phase = phase
             t_sw = (1.0 - cfg.duty_factor) * cfg.cycle_time
+            blocked = False
             # Feet on the ground this tick: legs not in the air (landing or about to lift).
             grounded = np.array([self._swings[j] is None or not window[j] for j in range(6)])
             for i in range(6):
@@ -489,7 +491,9 @@ class GaitPlanner:
                     self._window_used[i] = False
                     continue
                 if (self._swings[i] is None and not self._window_used[i] and react
+                        and self._unsupported < 2.0 * cfg.reactive_wait
                         and self._support_margin([*lifted, i], estimate, p_meas, q_meas) < 0.0):
+                    blocked = True
                     continue  # its lift would leave the centre of mass unsupported: not yet
                 if self._swings[i] is None and not self._window_used[i]:
                     self._window_used[i] = True
@@ -517,6 +521,10 @@ class GaitPlanner:
                     position[i], velocity[i] = self._target(i, current, float(taus[i]), t_sw,
                                                             self._held if holding else 0.0)
 
+            # How long lift-offs have been refused for want of support: past twice
+            # reactive_wait they go ahead (a support the estimate never sees loaded must not
+            # keep the robot standing for ever).
+            self._unsupported = self._unsupported + dt if blocked and not lifted else 0.0
             if (self.mode in (GaitMode.STOPPING, GaitMode.SWITCHING)
                     and not self.in_swing.any()):
                 if self.mode is GaitMode.SWITCHING:
