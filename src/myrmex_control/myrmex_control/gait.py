@@ -50,13 +50,13 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    The foot curve and its joint polynomial are :mod:`myrmex_control.trajectory`'s; a swing
    that cannot be solved is shortened towards PEP, then lowered, and if still impossible the
    leg stays in stance (more support is always safe) and the failure is reported.
-   ``swing_mode: reactive`` (default): the swing is :mod:`myrmex_control.swing`'s state
+   ``swing_mode: reactive``: the swing is :mod:`myrmex_control.swing`'s state
    machine on that curve, solved by the IK every tick, on its own clock: it ends at
    contact (early or after searching down), retries when blocked, and a leg that finds no
    ground stays up and is reported (:attr:`GaitStatus.no_ground`); no leg lifts while a
    neighbour is in the air, and a lift-off waits up to ``reactive_wait`` for a leg whose
    window has closed (past ``liftoff_wait`` the body stops meanwhile).
-   ``swing_mode: paper``: a lift-off waits for the landing: when legs would lift in the tick
+   ``swing_mode: paper`` (default): a lift-off waits for the landing: when legs would lift in the tick
    in which the legs in the air land (the tripod at duty factor 1/2), the phase is held
    while a landing foot is not down yet. A foot is down when the contact estimator has it
    on the ground (``contact_touchdown_force`` in ``contact_ticks`` estimates in a row: a

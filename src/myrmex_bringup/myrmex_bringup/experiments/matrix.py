@@ -71,8 +71,8 @@ class Method:
 _PAPER = {'gait_planner': {'swing_mode': 'paper'},
           'posture_controller': {'control_mode': 'paper'}}
 
-#: The methods side by side: the default parameters, the defaults with adaptive stance, the
-#: paper's method, no posture control.
+#: The methods side by side: the default parameters, the defaults with reactive swings, with
+#: adaptive stance, with both, the paper's method, no posture control.
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method('default', 'the default parameters'),
     Method('reactive', 'the defaults with the contact-aware swings of gait_planner swing_mode '
@@ -80,6 +80,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method('adaptive', 'the defaults with the stance load sharing and height over the stance '
            'feet of posture_controller control_mode adaptive',
            {'posture_controller': {'control_mode': 'adaptive'}}),
+    Method('contact', 'the defaults with both: reactive swings and adaptive stance (what '
+           '`make demo` runs)', {'gait_planner': {'swing_mode': 'reactive'},
+                                'posture_controller': {'control_mode': 'adaptive'}}),
     Method('paper', "the paper's method: predefined swings, the paper's posture law", _PAPER),
     Method('no_control', "the paper's swings without attitude control",
            {'gait_planner': _PAPER['gait_planner'],

@@ -220,4 +220,5 @@ _register(Experiment(
     'demo', 'Fig. 14(A)', 'from flat ground 0.5 m before terrain A onto it and across it, '
     'with posture control (make demo)',
     (Run('control', 'table2_A', 0.0, walk(),
-         overrides={'gait_planner': {'swing_mode': 'reactive'}}),), 'walk'))
+         overrides={'gait_planner': {'swing_mode': 'reactive'},
+                    'posture_controller': {'control_mode': 'adaptive'}}),), 'walk'))
