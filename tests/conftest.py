@@ -10,12 +10,19 @@ from collections.abc import Callable, Iterator, Sequence
 import io
 import os
 from pathlib import Path
+import signal
 import threading
 
 import pytest
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+# The commands the tests start and interrupt get SIGINT's default disposition, as from a
+# terminal: a suite started as a background job of a non-interactive shell (a CI script's
+# `&`) has it ignored, every child would inherit that, and a Ctrl-C sent before a child installs
+# its own handler would be lost.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 from myrmex_bringup.env import reserve_domain
 from myrmex_bringup.graph import NodeLaunch
