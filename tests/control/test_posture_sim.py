@@ -90,6 +90,26 @@ def test_walks_half_a_metre_on_flat_ground_with_the_cog_inside(launch_nodes, rcl
         f'{np.nanmin(m) * 1e3:.2f} mm); first at t = {tm[walking][~(m > 0)][0]:.2f} s')
 
 
+def test_a_stop_after_walking_ends_with_all_six_feet_loaded(launch_nodes, rclpy_context):
+    """Issue 18: after a walk is stopped the robot stands on all six feet (no tripod left
+    hanging at 0 N while the planner reports six in stance), with the default parameters."""
+    graph = launch_nodes(sim_graph('flat', 0.075, gait=True),
+                         wait_topics=['joint_commands', 'imu/data'], timeout=60.0)
+    settle, walking, standing = 1.0, 5.0, 3.0
+
+    def schedule(t: float) -> Setpoint:
+        moving = settle <= t < settle + walking
+        return Setpoint(cmd_vel=(0.06 if moving else 0.0, 0.0, 0.0))
+
+    driver = drive(rclpy_context, graph, schedule, settle + walking + standing)
+    t_c, forces = driver.rec.series('contacts')
+    assert travelled(driver) >= 0.15
+    last = forces[t_c >= t_c[-1] - 0.5]                 # the last half second, standing
+    assert last.shape[0] >= 10
+    mean = last.mean(axis=0)
+    assert np.all(mean > 1.0), f'mean foot forces after the stop, N: {np.round(mean, 2)}'
+
+
 def test_six_leg_platform_attitude_back_within_1_deg_2_s_after_each_stop(launch_nodes,
                                                                          rclpy_context):
     from myrmex_sim.scenarios import make_scenario
