@@ -56,9 +56,9 @@ One planner step, :meth:`GaitPlanner.step` ``(t, cmd, measured_q, measured_effor
    ground stays up and is reported (:attr:`GaitStatus.no_ground`); no leg lifts while a
    neighbour is in the air, and a lift-off waits up to ``reactive_wait`` for a leg whose
    window has closed (past ``liftoff_wait`` the body stops meanwhile).
-   ``swing_mode: paper`` (default): a lift-off waits for the landing: when legs would lift in the tick
-   in which the legs in the air land (the tripod at duty factor 1/2), the phase is held
-   while a landing foot is not down yet. A foot is down when the contact estimator has it
+   ``swing_mode: paper`` (default): a lift-off waits for the landing: when legs would lift in
+   the tick in which the legs in the air land (the tripod at duty factor 1/2), the phase is
+   held while a landing foot is not down yet. A foot is down when the contact estimator has it
    on the ground (``contact_touchdown_force`` in ``contact_ticks`` estimates in a row: a
    foot that bounces as it lands is waited for) or, where the estimator knows nothing,
    when it is measured within ``touchdown_tolerance`` above its AEP (FK of
