@@ -20,6 +20,7 @@ from sensor_msgs.msg import Imu
 from myrmex_bringup.graph import NodeLaunch
 from myrmex_hw.emulator.faults import Fault
 from myrmex_hw.emulator.imu_emulator import ImuEmulator
+from myrmex_hw.emulator.process import EmulatorProcess
 from myrmex_kinematics.quaternion import quat_to_euler
 from support.fault_matrix import DiagLog
 
@@ -34,7 +35,9 @@ def _stamp(msg) -> float:
 
 def test_imu_fault_matrix(rclpy_context, launch_nodes, tmp_path):
     link = tmp_path / 'imu_board'
-    emu = ImuEmulator(link=str(link), seed=5).start()
+    # The board in a process of its own, as a real board is: a thread of this process would
+    # wait for the test's executor on two busy CPUs and fall silent on its own.
+    emu = EmulatorProcess(ImuEmulator, link=str(link), seed=5)
     try:
         probe = rclpy_context.node('imu_fault_probe')
         raw: list[tuple[float, Imu]] = []
@@ -59,10 +62,10 @@ def test_imu_fault_matrix(rclpy_context, launch_nodes, tmp_path):
 
         def board_phase(label, fault, expect_driver, expect_fusion=None, seconds=1.0):
             start = time.monotonic()
-            emu.inject(fault)
+            emu.call('inject', fault)
             rclpy_context.spin_for(seconds)
             if fault.kind != 'vanish':
-                emu.clear_faults()
+                emu.call('clear_faults')
             end = time.monotonic()
             rclpy_context.spin_for(2.5)
             until = time.monotonic()
